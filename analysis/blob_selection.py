@@ -51,6 +51,7 @@ def select_blobs(
     min_gain: float,
     max_noises: int,
     progress: Callable[[float], None] | None = None,
+    fitter: Callable[..., EllipseFit] = fit_ellipses,
 ) -> tuple[list[SpectralBlob], list[EllipseFit | None]]:
     """Fit ellipses to the areas that stand for a spectral feature and keep their blobs.
 
@@ -70,6 +71,10 @@ def select_blobs(
         Most blobs kept (the most energetic).
     progress : callable, optional
         ``progress(fraction)`` over the areas.
+    fitter : callable
+        The area -> ellipses fit, :func:`~mi_gabor.analysis.ellipse_fit.fit_ellipses`
+        (the paper's XOR search) or
+        :func:`~mi_gabor.analysis.ellipse_fit.moment_ellipse` (its start only).
 
     Returns
     -------
@@ -107,7 +112,7 @@ def select_blobs(
             continue
         if _explained(area.mask, area.level, area.threshold, kept, origin):
             continue
-        fit = fit_ellipses(area.mask, max_ellipses=max_ellipses, min_gain=min_gain,
+        fit = fitter(area.mask, max_ellipses=max_ellipses, min_gain=min_gain,
                            symmetric=area.symmetric, origin=origin)
         fits[k] = fit
         for e in fit.ellipses:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -12,7 +13,7 @@ from mi_gabor.measure import Periodogram, periodogram
 
 from .blob_selection import fallback_blob, select_blobs
 from .cosine_waves import find_cosines, remove_lines
-from .ellipse_fit import EllipseFit, rasterize
+from .ellipse_fit import EllipseFit, fit_ellipses, rasterize
 from .ellipse_to_gabor import SpectralBlob
 from .power_spectrum import DEFAULT_SMOOTHING, smooth
 from .quantize import Area, find_areas, quantize, thresholds
@@ -82,6 +83,7 @@ def analyze_channel(
     max_noises: int,
     clock: StageClock,
     which: tuple[int, int],
+    fitter: Callable[..., EllipseFit] = fit_ellipses,
 ) -> ChannelAnalysis:
     """Spectrum, cosines, quantization, ellipses and blobs of one decorrelated channel.
 
@@ -95,6 +97,9 @@ def analyze_channel(
         Receives the stages' timings and progress.
     which : (int, int)
         This channel's index and the channel count (for the progress shares).
+    fitter : callable
+        Area -> ellipses (:func:`~mi_gabor.analysis.ellipse_fit.fit_ellipses`, the
+        paper's search, or :func:`~mi_gabor.analysis.ellipse_fit.moment_ellipse`).
     """
     _, n_ch = which
     share = 1.0 / n_ch
@@ -127,7 +132,7 @@ def analyze_channel(
     blobs, fits = select_blobs(
         areas, smoothed, cleaned, level_image, variance, max_ellipses=max_ellipses,
         min_gain=min_gain, max_noises=max_noises,
-        progress=lambda f: clock.sub("ellipse fit", share * f),
+        progress=lambda f: clock.sub("ellipse fit", share * f), fitter=fitter,
     )
     if not blobs:
         blobs = [fallback_blob(smoothed, cleaned)]

@@ -238,6 +238,35 @@ def fit_ellipses(
                       int(area.sum()))
 
 
+def moment_ellipse(
+    mask: np.ndarray,
+    *,
+    max_ellipses: int = 1,
+    min_gain: float = DEFAULT_MIN_GAIN,
+    symmetric: bool = False,
+    origin=(0.0, 0.0),
+) -> EllipseFit:
+    """One ellipse with the area's second moments, without any search.
+
+    The start of :func:`fit_ellipses`, for callers that only need a proposal (the
+    spectral method refits every noise on the whole spectrum anyway): a few
+    milliseconds instead of a Nelder-Mead search. Same signature and result type;
+    ``max_ellipses`` and ``min_gain`` are accepted and ignored.
+    """
+    area = np.asarray(mask, dtype=bool)
+    if area.ndim != 2 or not area.any():
+        raise MiGaborError("ellipse fit: the area must be a non-empty 2-D boolean image.")
+    rows, cols = np.nonzero(area)
+    xs, ys = cols - float(origin[0]), rows - float(origin[1])
+    if symmetric:
+        p = np.concatenate([[0.0, 0.0], _centred_start(xs, ys)])
+    else:
+        p = _moment_start(xs, ys)
+    e = _to_ellipse(p)
+    xor = int((rasterize(e, area.shape, origin=origin, symmetric=symmetric) ^ area).sum())
+    return EllipseFit((e,), symmetric, xor, xor, int(area.sum()))
+
+
 # ----------------------------------------------------------------------------- internals
 
 

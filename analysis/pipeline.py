@@ -37,6 +37,7 @@ from mi_gabor.texture import synthesize
 
 from .channel_analysis import ChannelAnalysis, analyze_channel
 from .color_pca import ColorPCA, decorrelate
+from .ellipse_fit import fit_ellipses, moment_ellipse
 from .ellipse_to_gabor import to_frequency, to_noise
 from .energy_weights import initial_weights
 from .example_input import load_example
@@ -166,6 +167,9 @@ def analyze_with_details(
                 pca.channels[..., c], levels=opts.levels,
                 max_ellipses=opts.max_ellipses_per_area, min_gain=opts.min_gain,
                 max_noises=opts.max_noises, clock=clock, which=(c, n_ch),
+                # The spectral fit refits every noise: the ellipses are only its starts,
+                # and their moments are as good a start as the XOR search's result.
+                fitter=fit_ellipses if opts.method == "paper" else moment_ellipse,
             )
         )
 

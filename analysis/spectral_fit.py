@@ -53,8 +53,6 @@ from .spectral_model import HANN_WIDENING, N_PARAMS, SpectralGrid, pool
 #: Floor added to the spectra in the loss, relative to the channel's mean power (the
 #: log-spectrum distance's floor).
 EPS = 1e-3
-#: Model values below this share of ``eps`` are not computed (they cannot move the loss).
-NEGLIGIBLE = 1e-3
 #: Smallest relative decrease of a channel's log-spectrum error that a new noise must bring.
 MIN_GAIN = 0.03
 #: Noises holding less than this share of their channel's variance are dropped.
@@ -68,8 +66,14 @@ FINAL_ITERATIONS = 100
 ERROR_SMOOTHING = 1.5
 #: Examples at least twice this side are fitted on blocks of bins (2 x 2 for 96-143 px).
 POOL_SIDE = 48
+#: The greedy steps' grid: blocks for this many per side (4 x 4 bins at 128 px).
+COARSE_SIDE = 32
 #: Starting one-sigma radius of a residual blob, bins.
 NEW_RADIUS_BINS = 1.5
+CENTRED_RADIUS = 1.5
+#: A new noise whose lobes overlap this much at 0 (``exp(-c^T C^-1 c / 2)``) is also
+#: tried as a centred one.
+CENTRE_OVERLAP = 0.3
 #: Smallest one-sigma radius, bins.
 MIN_RADIUS_BINS = 0.5
 
@@ -96,8 +100,35 @@ class ChannelFit:
     history: list[float] = field(default_factory=list)
 
 
+class _Level:
+    """The target of one channel on one grid of blocks of bins."""
+
+    def __init__(self, full: np.ndarray, smoothed: np.ndarray, p: int, eps: float,
+                 exclude: np.ndarray | None):
+        h, w = full.shape
+        self.pool = p
+        self.grid = SpectralGrid((h, w), pool=p, widening=HANN_WIDENING)
+        # The zero frequency is empty (the mean is removed) and the mean is not texture:
+        # its bin (its block) does not count.
+        weight = np.ones((h, w))
+        weight[h // 2, w // 2] = 0.0
+        if exclude is not None:
+            weight[exclude] = 0.0
+        weight = pool(weight, p) == 1.0
+        self.bins = float(weight.sum())
+        self.weight = weight / self.bins
+        self.target = pool(full, p) + eps
+        # Where this channel makes the colour's spectrum (set by fit_channels).
+        self.share = self.weight
+        self.smoothed_log = np.log(pool(smoothed, p) + eps)
+        self.smoothing = ERROR_SMOOTHING / p
+
+
 class _Channel:
-    """One channel's target and fitting state."""
+    """One channel's target and fitting state.
+
+    The greedy steps (many short fits) run on a coarse grid of ``COARSE_SIDE`` blocks
+    per side, the final joint fit on the fine one (``POOL_SIDE``)."""
 
     def __init__(self, power: np.ndarray, proposals: list[tuple[np.ndarray, bool]],
                  exclude: np.ndarray | None = None):
@@ -106,25 +137,12 @@ class _Channel:
         self.fine_shape = (h, w)
         self.variance = float(full.mean())
         self.eps = EPS * self.variance + 1e-30
+        smoothed = smooth(full, ERROR_SMOOTHING)
         # A large example is fitted on blocks of bins (see SpectralGrid's pool).
-        self.pool = max(1, min(h, w) // POOL_SIDE)
-        p = self.pool
-        self.grid = SpectralGrid((h, w), negligible=NEGLIGIBLE * self.eps, pool=p,
-                                 widening=HANN_WIDENING)
-        # The zero frequency is empty (the mean is removed) and the mean is not texture:
-        # its bin (its block) does not count.
-        weight = np.ones((h, w))
-        weight[h // 2, w // 2] = 0.0
-        if exclude is not None:
-            weight[exclude] = 0.0
-        self.weight = pool(weight, p) == 1.0
-        self.weight = self.weight / self.weight.sum()
-        self.power = pool(full, p)
-        self.target = self.power + self.eps
-        # Where this channel makes the colour's spectrum (set by fit_channels).
-        self.share = self.weight
-        self.smoothed_log = np.log(pool(smooth(full, ERROR_SMOOTHING), p) + self.eps)
-        self.smoothing = ERROR_SMOOTHING / p
+        p = max(1, min(h, w) // POOL_SIDE)
+        self.fine = _Level(full, smoothed, p, self.eps, exclude)
+        pc = max(p, min(h, w) // COARSE_SIDE)
+        self.coarse = self.fine if pc == p else _Level(full, smoothed, pc, self.eps, exclude)
         self.proposals = list(proposals)
         self.fit = ChannelFit(np.zeros((0, N_PARAMS)), np.zeros(0, bool))
         self.saturated = False
@@ -132,63 +150,102 @@ class _Channel:
         logv = math.log(max(self.variance, 1e-30))
         self.bounds_one = [(logv - 20.0, logv + 2.0), (-0.5, 0.5), (-0.5, 0.5),
                            (lo, math.log(0.5)), (lo, math.log(0.5)), (None, None)]
+        self.scale_one = np.array([1.0, 1.0 / w, 1.0 / h, 1.0, 1.0, 1.0])
 
     # -------------------------------------------------------------- loss
 
-    def _loss(self, x, free, full, n, base):
+    def _loss(self, y, free, full, n, base, lv, scale):
         full = full.copy()
-        full[free] = x
+        full[free] = y * scale
         thetas = full.reshape(n, N_PARAMS)
-        model, cache = self.grid.spectrum(thetas)
+        model, cache = lv.grid.spectrum(thetas)
         m = model + base
-        ratio = self.target / m
-        loss = float(np.sum(self.weight * (np.log(m) + ratio)))
-        dm = self.weight * (1.0 - ratio) / m
-        grad = self.grid.gradient(cache, dm).ravel()
-        return loss, grad[free]
+        ratio = lv.target / m
+        loss = float(np.sum(lv.weight * (np.log(m) + ratio)))
+        dm = lv.weight * (1.0 - ratio) / m
+        grad = lv.grid.gradient(cache, dm).ravel()
+        # The sum over the bins, not their mean: the likelihood's own scale, on which
+        # L-BFGS-B's tolerances are meaningful.
+        return loss * lv.bins, grad[free] * scale * lv.bins
 
     def optimise(self, thetas: np.ndarray, centred: np.ndarray, iterations: int,
-                 fixed: np.ndarray | None = None) -> np.ndarray:
-        """L-BFGS-B on the Whittle loss; ``fixed`` noises (packed) add their spectrum but
-        keep their parameters (a cheap step: only ``thetas`` are evaluated)."""
+                 fixed: np.ndarray | None = None, lv: _Level | None = None) -> np.ndarray:
+        """L-BFGS-B on the Whittle loss (on the coarse grid unless ``lv`` says);
+        ``fixed`` noises (packed) add their spectrum but keep their parameters (a cheap
+        step: only ``thetas`` are evaluated)."""
+        lv = lv or self.coarse
         n = len(thetas)
         free = np.ones((n, N_PARAMS), bool)
         free[centred, 1:3] = False
         free = free.ravel()
         full = np.asarray(thetas, dtype=float).ravel()
-        base = np.full(self.grid.shape, self.eps)
+        base = np.full(lv.grid.shape, self.eps)
         if fixed is not None and len(fixed):
-            base += self.grid.spectrum(fixed)[0]
-        bounds = [b for b, f in zip(self.bounds_one * n, free) if f]
-        res = optimize.minimize(self._loss, full[free], args=(free, full, n, base), jac=True,
-                                method="L-BFGS-B", bounds=bounds,
+            base += lv.grid.spectrum(fixed)[0]
+        # Centres in bins, not cycles per pixel: all parameters then move the loss on
+        # one scale (a step of 1e-3 cycles was a step of 1 in log variance), which
+        # L-BFGS-B needs to converge in few iterations.
+        scale = np.tile(self.scale_one, n)[free]
+        bounds = [(None if lo is None else lo / sc, None if hi is None else hi / sc)
+                  for (lo, hi), sc in zip((b for b, f in zip(self.bounds_one * n, free) if f),
+                                          scale)]
+        res = optimize.minimize(self._loss, full[free] / scale,
+                                args=(free, full, n, base, lv, scale),
+                                jac=True, method="L-BFGS-B", bounds=bounds,
                                 options={"maxiter": iterations})
         out = full.copy()
-        out[free] = res.x
+        out[free] = res.x * scale
+        self.last_loss = float(res.fun) / lv.bins
         return out.reshape(n, N_PARAMS)
 
-    def error(self, thetas: np.ndarray) -> float:
-        model = self.grid.spectrum(thetas)[0]
-        r = self.smoothed_log - np.log(smooth(model, self.smoothing) + self.eps)
-        return float(np.sum(self.share * r * r))
+    def error(self, thetas: np.ndarray, lv: _Level | None = None) -> float:
+        lv = lv or self.coarse
+        model = lv.grid.spectrum(thetas)[0]
+        r = lv.smoothed_log - np.log(smooth(model, lv.smoothing) + self.eps)
+        return float(np.sum(lv.share * r * r))
 
     # -------------------------------------------------------------- proposals
 
     def residual_proposal(self) -> tuple[np.ndarray, bool]:
         """A small blob at the largest smoothed log residual of the current fit."""
         h, w = self.fine_shape
-        model = smooth(self.grid.spectrum(self.fit.thetas)[0], self.smoothing)
-        resid = smooth(self.smoothed_log - np.log(model + self.eps), 1.0 / self.pool)
-        resid[self.weight == 0] = -np.inf
+        lv = self.coarse
+        model = smooth(lv.grid.spectrum(self.fit.thetas)[0], lv.smoothing)
+        resid = smooth(lv.smoothed_log - np.log(model + self.eps), 1.0 / lv.pool)
+        resid[lv.weight == 0] = -np.inf
         i, j = np.unravel_index(int(np.argmax(resid)), resid.shape)
-        cx, cy = self.grid.fx[j], self.grid.fy[i]
-        centred = math.hypot(cx * w, cy * h) < 1.5
+        cx, cy = lv.grid.fx[j], lv.grid.fy[i]
+        # Next to the zero frequency (within a block and a half): a low-pass kernel.
+        centred = math.hypot(cx * w, cy * h) < CENTRED_RADIUS * lv.pool
         if centred:
             cx = cy = 0.0
         s0 = NEW_RADIUS_BINS / max(h, w)
-        deficit = max(math.exp(self.smoothed_log[i, j]) - model[i, j], self.eps)
+        deficit = max(math.exp(lv.smoothed_log[i, j]) - model[i, j], self.eps)
         v = deficit * 2.0 * math.pi * s0 * s0 * (1.0 if centred else 2.0)
         return np.array([math.log(v), cx, cy, math.log(s0), math.log(s0), 0.0]), centred
+
+    def centre_drifted(self, thetas: np.ndarray, centred: np.ndarray, iterations: int,
+                       lv: _Level | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Noises whose two lobes have met at the zero frequency, made centred where
+        that fits better.
+
+        Such a noise drifted there to cover a low-pass part of the spectrum, which a
+        centred kernel describes (two overlapping lobes are not that shape, and the fit
+        cannot pull them apart again): each is refitted jointly as a centred one, and
+        the alternative stays if its loss is lower.
+        """
+        self.optimise(thetas, centred, 0, lv=lv)
+        loss = self.last_loss
+        for k in range(len(thetas)):
+            if centred[k] or _overlap(thetas[k]) <= CENTRE_OVERLAP:
+                continue
+            alt, cen = thetas.copy(), centred.copy()
+            alt[k, 1:3] = 0.0
+            cen[k] = True
+            alt = self.optimise(alt, cen, iterations, lv=lv)
+            if self.last_loss < loss:
+                thetas, centred, loss = alt, cen, self.last_loss
+        return thetas, centred
 
     def try_add(self, proposal: tuple[np.ndarray, bool]) -> tuple[ChannelFit, float]:
         """The fit with one more noise: the new one fitted alone over the others' spectrum,
@@ -199,8 +256,17 @@ class _Channel:
         thetas = np.vstack([self.fit.thetas, new])
         cen = np.append(self.fit.centred, centred)
         thetas = self.optimise(thetas, cen, GROW_ITERATIONS)
+        thetas, cen = self.centre_drifted(thetas, cen, GROW_ITERATIONS)
         err = self.error(thetas)
         return ChannelFit(thetas, cen, err, [*self.fit.history, err]), err
+
+
+def _overlap(theta: np.ndarray) -> float:
+    """``exp(-c^T C^-1 c / 2)`` of a packed noise: how much its two lobes overlap at 0."""
+    _, cx, cy, ls1, ls2, phi = theta
+    c, s = math.cos(phi), math.sin(phi)
+    w1, w2 = c * cx + s * cy, -s * cx + c * cy
+    return math.exp(-0.5 * ((w1 / math.exp(ls1)) ** 2 + (w2 / math.exp(ls2)) ** 2))
 
 
 def fit_channels(
@@ -261,14 +327,16 @@ def _fit_channels(powers, proposals, budget, mixing, exclude, max_per_channel, m
     active = [c for c in chans if c is not None and c.variance > 0]
     if mixing is not None and len(active) > 1:
         basis = np.asarray(mixing, dtype=float).reshape(3, -1) ** 2
-        smoothed = [np.exp(c.smoothed_log) if c is not None else None for c in chans]
-        rgb = [sum(basis[r, k] * s for k, s in enumerate(smoothed) if s is not None)
-               for r in range(3)]
-        for k, c in enumerate(chans):
-            if c is not None and c in active:
-                share = np.mean([basis[r, k] * smoothed[k] / np.maximum(rgb[r], 1e-300)
-                                 for r in range(3)], axis=0)
-                c.share = c.weight * share
+        for level in ("coarse", "fine"):
+            lvs = [getattr(c, level) if c is not None else None for c in chans]
+            smoothed = [np.exp(lv.smoothed_log) if lv is not None else None for lv in lvs]
+            rgb = [sum(basis[r, k] * s for k, s in enumerate(smoothed) if s is not None)
+                   for r in range(3)]
+            for k, c in enumerate(chans):
+                if c is not None and c in active:
+                    share = np.mean([basis[r, k] * smoothed[k] / np.maximum(rgb[r], 1e-300)
+                                     for r in range(3)], axis=0)
+                    lvs[k].share = lvs[k].weight * share
     used = 0
     # Every channel first gets one noise (its strongest proposal, or a residual blob).
     for c in active:
@@ -306,10 +374,11 @@ def _fit_channels(powers, proposals, budget, mixing, exclude, max_per_channel, m
         if c is None or not len(c.fit.thetas):
             out.append(None)
             continue
-        thetas = c.optimise(c.fit.thetas, c.fit.centred, FINAL_ITERATIONS)
+        thetas = c.optimise(c.fit.thetas, c.fit.centred, FINAL_ITERATIONS, lv=c.fine)
+        thetas, centred = c.centre_drifted(thetas, c.fit.centred, FINAL_ITERATIONS, lv=c.fine)
         keep = np.exp(thetas[:, 0]) >= MIN_SHARE * c.variance
         if not keep.any():
             keep[np.argmax(thetas[:, 0])] = True
-        thetas, centred = thetas[keep], c.fit.centred[keep]
-        out.append(ChannelFit(thetas, centred, c.error(thetas), c.fit.history))
+        thetas, centred = thetas[keep], centred[keep]
+        out.append(ChannelFit(thetas, centred, c.error(thetas, c.fine), c.fit.history))
     return out

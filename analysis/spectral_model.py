@@ -41,9 +41,9 @@ from mi_gabor.measure import frequency_grid
 HANN_WIDENING = 1.0 / 3.0
 #: Parameters per noise in a packed vector.
 N_PARAMS = 6
-#: Gaussians are evaluated within this many standard deviations of their centre
-#: (exp(-6^2 / 2) ~ 1.5e-8 of the peak is left out).
-REACH = 6.0
+#: Terms narrower than this (standard deviation, cycles per pixel) are evaluated at
+#: their nearest periodic image only: the next is at least 1/2 away, exp(-25) down.
+NARROW = 0.07
 
 
 def noise_theta(noise: GaborNoise) -> np.ndarray:
@@ -99,12 +99,16 @@ class SpectralGrid:
     give the partial derivatives of ``sum(R * spectrum)`` for any weights ``R``: the
     chain rule of any loss of the spectrum.
 
+    Every Gaussian term of every noise is evaluated at once on the whole grid (one
+    array of shape ``(terms, H, W)``: the fit's loss is called hundreds of times, and
+    numpy's per-call overhead, not arithmetic, was its cost). The aliases are the
+    periodic images: a term of standard deviation at most ``NARROW`` cycles per pixel
+    is evaluated at its nearest image only (the next is at least 1/2 away, ``exp(-25)``
+    of the peak), a wider one at the 3 x 3 images around it.
+
     Parameters
     ----------
     shape : (H, W)
-    negligible : float
-        Values below this are not computed: each Gaussian is evaluated only where it
-        exceeds it (and at most ``REACH`` standard deviations out).
     pool : int
         With ``pool = p > 1`` the spectrum is the mean over the blocks of
         :func:`pool`: each Gaussian is evaluated at the block centres with its
@@ -117,8 +121,7 @@ class SpectralGrid:
         every Gaussian's covariance in the same way.
     """
 
-    def __init__(self, shape: tuple[int, int], negligible: float = 0.0, pool: int = 1,
-                 widening: float = 0.0):
+    def __init__(self, shape: tuple[int, int], pool: int = 1, widening: float = 0.0):
         h, w = int(shape[0]), int(shape[1])
         self.pool = int(pool)
         fx, fy = frequency_grid((h, w))
@@ -126,20 +129,8 @@ class SpectralGrid:
         self.fx = fx[: (w // p) * p].reshape(-1, p).mean(axis=1)
         self.fy = fy[: (h // p) * p].reshape(-1, p).mean(axis=1)
         self.shape = (len(self.fy), len(self.fx))
-        self._x0, self._dx = float(self.fx[0]), p / w
-        self._y0, self._dy = float(self.fy[0]), p / h
         # cycles^2 per pixel^2: the blocks' own variance and the estimator's kernel.
         self.widening = ((p * p - 1) / 12.0 + float(widening)) / (h * w)
-        self.negligible = float(negligible)
-
-    def _window(self, mx: float, my: float, reach: float):
-        # fx[j] = x0 + j dx: the bins within reach of mx, by arithmetic.
-        h, w = self.shape
-        j0 = max(0, math.ceil((mx - reach - self._x0) / self._dx))
-        j1 = min(w, math.floor((mx + reach - self._x0) / self._dx) + 1)
-        i0 = max(0, math.ceil((my - reach - self._y0) / self._dy))
-        i1 = min(h, math.floor((my + reach - self._y0) / self._dy) + 1)
-        return i0, i1, j0, j1
 
     def spectrum(self, thetas: np.ndarray):
         """Sum of the noises' aliased spectra.
@@ -151,53 +142,73 @@ class SpectralGrid:
         Returns
         -------
         spectrum : ndarray, shape (H, W)
-        cache : list
+        cache : tuple
             For :meth:`gradient`.
         """
-        out = np.zeros(self.shape)
-        cache = []
-        for theta in np.asarray(thetas, dtype=float):
-            logv, cx, cy, ls1, ls2, phi = theta
-            v, s1, s2 = math.exp(logv), math.exp(ls1), math.exp(ls2)
-            c, s = math.cos(phi), math.sin(phi)
-            w1, w2 = c * cx + s * cy, -s * cx + c * cy
-            e = math.exp(-0.5 * ((w1 / s1) ** 2 + (w2 / s2) ** 2))
-            z = 2.0 + 2.0 * e
-            # The shape that the grid sees (widened by pooling); e is the noise's own.
-            t1 = math.sqrt(s1 * s1 + self.widening)
-            t2 = math.sqrt(s2 * s2 + self.widening)
-            tmax = max(t1, t2)
-            peak = v / (z * 2.0 * math.pi * t1 * t2)
-            terms = []
-            kinds = [(1.0, 1.0), (-1.0, 1.0)] + ([(0.0, 2.0 * e)] if e > 1e-12 else [])
-            for sign, coef in kinds:
-                top = peak * coef
-                if self.negligible > 0.0:
-                    if top <= self.negligible:
-                        continue
-                    reach = tmax * min(REACH, math.sqrt(2.0 * math.log(top / self.negligible)))
-                else:
-                    reach = tmax * REACH
-                for ax in (-1.0, 0.0, 1.0):
-                    mx = sign * cx + ax
-                    if abs(mx) > 0.5 + reach:
-                        continue
-                    for ay in (-1.0, 0.0, 1.0):
-                        my = sign * cy + ay
-                        if abs(my) > 0.5 + reach:
-                            continue
-                        i0, i1, j0, j1 = self._window(mx, my, reach)
-                        if i0 >= i1 or j0 >= j1:
-                            continue
-                        dx = self.fx[None, j0:j1] - mx
-                        dy = self.fy[i0:i1, None] - my
-                        u1 = c * dx + s * dy
-                        u2 = -s * dx + c * dy
-                        g = np.exp(-0.5 * ((u1 / t1) ** 2 + (u2 / t2) ** 2)) / (
-                            2.0 * math.pi * t1 * t2)
-                        out[i0:i1, j0:j1] += (v * coef / z) * g
-                        terms.append((sign, coef, i0, i1, j0, j1, g, u1, u2))
-            cache.append((v, s1, s2, t1, t2, c, s, w1, w2, e, z, terms))
+        th = np.asarray(thetas, dtype=float).reshape(-1, N_PARAMS)
+        k = len(th)
+        if k == 0:
+            return np.zeros(self.shape), None
+        v = np.exp(th[:, 0])
+        cx, cy = th[:, 1], th[:, 2]
+        s1, s2 = np.exp(th[:, 3]), np.exp(th[:, 4])
+        c, s = np.cos(th[:, 5]), np.sin(th[:, 5])
+        w1, w2 = c * cx + s * cy, -s * cx + c * cy
+        e = np.exp(-0.5 * ((w1 / s1) ** 2 + (w2 / s2) ** 2))
+        z = 2.0 + 2.0 * e
+        # The shape that the grid sees (widened by pooling); e is the noise's own.
+        t1 = np.sqrt(s1 * s1 + self.widening)
+        t2 = np.sqrt(s2 * s2 + self.widening)
+        # Terms: +c and -c (coefficient 1) and the cross term at 0 (2 e); a noise
+        # centred at 0 has all three at 0: one term of coefficient 2 + 2 e.
+        centred = (cx == 0.0) & (cy == 0.0)
+        owner, sign, coef = [], [], []
+        for i in range(k):
+            if centred[i]:
+                owner.append(i), sign.append(0.0), coef.append(z[i])
+                continue
+            owner += [i, i]
+            sign += [1.0, -1.0]
+            coef += [1.0, 1.0]
+            if e[i] > 1e-12:
+                owner.append(i), sign.append(0.0), coef.append(2.0 * e[i])
+        owner = np.array(owner)
+        sign = np.array(sign)
+        coef = np.array(coef)
+        # Periodic images: wide terms get the 3 x 3 around the nearest one.
+        wide = np.maximum(t1, t2)[owner] > NARROW
+        ox = np.zeros(len(owner))
+        oy = np.zeros(len(owner))
+        if wide.any():
+            rep = np.where(wide, 9, 1)
+            owner, sign, coef = (np.repeat(a, rep) for a in (owner, sign, coef))
+            offs = np.concatenate([
+                np.array([[i, j] for i in (-1.0, 0.0, 1.0) for j in (-1.0, 0.0, 1.0)])
+                if wd else np.zeros((1, 2)) for wd in wide
+            ])
+            ox, oy = offs[:, 0], offs[:, 1]
+        mx, my = sign * cx[owner], sign * cy[owner]
+        dx = self.fx[None, :] - mx[:, None]
+        dx = dx - np.round(dx) + ox[:, None]
+        dy = self.fy[None, :] - my[:, None]
+        dy = dy - np.round(dy) + oy[:, None]
+        # q = u1^2 / t1^2 + u2^2 / t2^2 = A dx^2 + 2 B dx dy + C dy^2: the terms in dx
+        # alone and dy alone are rows and columns, only the product needs the grid.
+        ct, st = c[owner], s[owner]
+        it1, it2 = 1.0 / t1[owner] ** 2, 1.0 / t2[owner] ** 2
+        qa = ct * ct * it1 + st * st * it2
+        qc = st * st * it1 + ct * ct * it2
+        qb = ct * st * (it1 - it2)
+        lognorm = -np.log(2.0 * math.pi * t1 * t2)[owner]
+        ex = (-0.5 * qa)[:, None] * dx * dx
+        ey = (-0.5 * qc)[:, None] * dy * dy + lognorm[:, None]
+        g = np.multiply((-qb)[:, None, None] * dy[:, :, None], dx[:, None, :])
+        g += ex[:, None, :]
+        g += ey[:, :, None]
+        np.exp(g, out=g)
+        amp = (v / z)[owner] * coef
+        out = np.tensordot(amp, g, axes=1)
+        cache = (k, owner, sign, coef, g, dx, dy, v, s1, s2, t1, t2, c, s, w1, w2, e, z)
         return out, cache
 
     def gradient(self, cache, weights: np.ndarray) -> np.ndarray:
@@ -205,7 +216,7 @@ class SpectralGrid:
 
         Parameters
         ----------
-        cache : list
+        cache : tuple
             From :meth:`spectrum`.
         weights : ndarray, shape (H, W)
 
@@ -213,34 +224,51 @@ class SpectralGrid:
         -------
         ndarray, shape (K, 6)
         """
-        R = np.asarray(weights, dtype=float)
-        grads = np.zeros((len(cache), N_PARAMS))
-        for k, (v, s1, s2, t1, t2, c, s, w1, w2, e, z, terms) in enumerate(cache):
-            i1v, i2v = 1.0 / s1**2, 1.0 / s2**2
-            j1v, j2v = 1.0 / t1**2, 1.0 / t2**2
-            # d log t / d log s: the widening is a constant.
-            r1, r2 = (s1 / t1) ** 2, (s2 / t2) ** 2
-            # e's partials (it is one number for the noise): m = c^T C^-1 c.
-            dm = np.array([0.0, 2 * (w1 * i1v * c - w2 * i2v * s),
-                           2 * (w1 * i1v * s + w2 * i2v * c), -2 * w1 * w1 * i1v,
-                           -2 * w2 * w2 * i2v, 2 * w1 * w2 * (i1v - i2v)])
-            de = -0.5 * e * dm
-            rb = 0.0  # sum R B
-            rdb = np.zeros(N_PARAMS)  # sum R dB
-            for sign, coef, i0, i1, j0, j1, g, u1, u2 in terms:
-                rg = R[i0:i1, j0:j1] * g
-                a1, a2 = u1 * j1v, u2 * j2v
-                srg = float(rg.sum())
-                rb += coef * srg
-                if sign != 0.0:
-                    cs = coef * sign
-                    rdb[1] += cs * float((rg * (a1 * c - a2 * s)).sum())
-                    rdb[2] += cs * float((rg * (a1 * s + a2 * c)).sum())
-                else:
-                    rdb += 2.0 * de * srg
-                rdb[3] += coef * r1 * (float((rg * (u1 * a1)).sum()) - srg)
-                rdb[4] += coef * r2 * (float((rg * (u2 * a2)).sum()) - srg)
-                rdb[5] -= coef * float((rg * (u1 * u2)).sum()) * (j1v - j2v)
-            grads[k] = (v / z) * (rdb - (2.0 * rb / z) * de)
-            grads[k, 0] = (v / z) * rb
+        if cache is None:
+            return np.zeros((0, N_PARAMS))
+        k, owner, sign, coef, g, dx, dy, v, s1, s2, t1, t2, c, s, w1, w2, e, z = cache
+        n = len(owner)
+        rg = g * np.asarray(weights, dtype=float)[None]
+        # Moments of R g in dx and dy (u1, u2 are their rotations): row and column sums
+        # for the separable ones, one batched product for dx dy.
+        col = rg.sum(axis=1)  # (n, W)
+        row = rg.sum(axis=2)  # (n, H)
+        srg = row.sum(axis=1)
+        x1, x2 = (col * dx).sum(axis=1), (col * dx * dx).sum(axis=1)
+        y1, y2 = (row * dy).sum(axis=1), (row * dy * dy).sum(axis=1)
+        xy = (np.matmul(rg, dx[:, :, None])[:, :, 0] * dy).sum(axis=1)
+        ct, st = c[owner], s[owner]
+        r_u1 = ct * x1 + st * y1
+        r_u2 = ct * y1 - st * x1
+        r_u11 = ct * ct * x2 + 2 * ct * st * xy + st * st * y2
+        r_u22 = st * st * x2 - 2 * ct * st * xy + ct * ct * y2
+        r_u12 = ct * st * (y2 - x2) + (ct * ct - st * st) * xy
+        i1v, i2v = 1.0 / s1**2, 1.0 / s2**2
+        j1v, j2v = 1.0 / t1**2, 1.0 / t2**2
+        # d log t / d log s: the widening is a constant.
+        r1, r2 = (s1 / t1) ** 2, (s2 / t2) ** 2
+        # e's partials (it is one number per noise): m = c^T C^-1 c.
+        dm = np.stack([np.zeros(k), 2 * (w1 * i1v * c - w2 * i2v * s),
+                       2 * (w1 * i1v * s + w2 * i2v * c), -2 * w1 * w1 * i1v,
+                       -2 * w2 * w2 * i2v, 2 * w1 * w2 * (i1v - i2v)], axis=1)
+        de = -0.5 * e[:, None] * dm
+        o = owner
+        a1 = r_u1 * j1v[o]  # sum R g u1 / t1^2
+        a2 = r_u2 * j2v[o]
+        per = np.zeros((n, N_PARAMS))
+        cs = coef * sign
+        per[:, 1] = cs * (a1 * c[o] - a2 * s[o])
+        per[:, 2] = cs * (a1 * s[o] + a2 * c[o])
+        per[:, 3] = coef * r1[o] * (r_u11 * j1v[o] - srg)
+        per[:, 4] = coef * r2[o] * (r_u22 * j2v[o] - srg)
+        per[:, 5] = -coef * r_u12 * (j1v[o] - j2v[o])
+        rdb = np.zeros((k, N_PARAMS))
+        np.add.at(rdb, o, per)
+        rb = np.bincount(o, weights=coef * srg, minlength=k)
+        # The cross term's coefficient 2 e moves with e (a centred noise's term holds
+        # 2 + 2 e, whose partials vanish with those of e at c = 0).
+        cross = np.bincount(o, weights=np.where(sign == 0.0, srg, 0.0), minlength=k)
+        rdb += 2.0 * de * cross[:, None]
+        grads = (v / z)[:, None] * (rdb - (2.0 * rb / z)[:, None] * de)
+        grads[:, 0] = (v / z) * rb
         return grads
