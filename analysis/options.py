@@ -40,11 +40,13 @@ class AnalysisOptions:
         ``"paper"``: the paper's noises (one per quantized area, a residual floor) with
         weights relaxed through the evaluator. ``"spectral"`` (default): the paper's
         ellipses are only proposals; all parameters of all noises are fitted to the whole
-        spectrum (:mod:`mi_gabor.analysis.spectral_fit`), within the paper's noise count.
+        spectrum (:mod:`mi_gabor.analysis.spectral_fit`), starting from one moment
+        ellipse per area that the paper's selection keeps (no XOR search).
     noise_budget : int
         ``"spectral"`` only: most noises over all channels, 0..192; 0 (default) means the
-        paper method's count for the same example, so that the cost per lookup never
-        grows.
+        count of those areas (one noise each, the residual floor included), which the
+        paper method's count, up to two ellipses per area, does not go below: the
+        cost per lookup does not grow.
     """
 
     levels: int = 3

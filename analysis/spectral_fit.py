@@ -27,13 +27,14 @@ Which noises, how many
 ----------------------
 Noises are added one at a time, greedily, to the channel where the expected gain is
 largest (its variance share times its log-spectrum error), each time refitting that
-channel's noises jointly. A new noise is the next of the paper's ellipses of that
+channel's noises jointly. A new noise is the next of the areas' moment ellipses of that
 channel (they find the elongated peaks), or, when they are used up or do not help, a
 small blob at the largest smoothed log residual (it grows, turns and moves in the fit:
 high-frequency and broadband parts get oriented components instead of an isotropic
 floor). A channel stops when a noise improves its error by less than ``min_gain``;
-everything stops at the budget, which by default is the paper's noise count for the same
-example, so the cost per lookup is never above the paper method's. Noises left with
+everything stops at the budget, which by default is the number of proposals (one per
+area that the paper's selection keeps, and its residual floor), so the cost per lookup is
+not above the paper method's (which fits up to two ellipses per area). Noises left with
 under ``MIN_SHARE`` of their channel's variance are dropped.
 """
 

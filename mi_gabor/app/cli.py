@@ -571,12 +571,13 @@ def build_parser() -> argparse.ArgumentParser:
                    help=f"the descriptor's seed, integer in [0, 2^32) (default: {a['seed']})")
     s.add_argument("--method", choices=("spectral", "paper"), default=None,
                    help="paper: the paper's noises, one per quantized spectrum area, weights "
-                        "relaxed through the evaluator; spectral: the paper's ellipses refined "
-                        "jointly on the whole spectrum, within the paper's noise count "
-                        f"(default: {a['method']})")
+                        "relaxed through the evaluator; spectral: one moment ellipse per area "
+                        "as a start, all noises fitted jointly on the whole spectrum, at most "
+                        f"one noise per area (default: {a['method']})")
     s.add_argument("--noise-budget", type=_non_negative_int, default=None,
-                   help="spectral method: most noises over all channels; 0 is the paper "
-                        f"method's count for the example (default: {a['noise_budget']})")
+                   help="spectral method: most noises over all channels; 0 is the count of "
+                        "the paper's selected areas (one noise each) for the example "
+                        f"(default: {a['noise_budget']})")
     s.add_argument("--report", default=None, metavar="DIR",
                    help="also write the analysis's figure (the paper's Figure 2) into DIR")
     s.add_argument("--jobs", type=_positive_int, default=None, metavar="N",
