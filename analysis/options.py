@@ -13,7 +13,7 @@ from mi_gabor.errors import MiGaborError
 from .ellipse_fit import DEFAULT_MIN_GAIN
 
 #: Analysis methods: the default first.
-METHODS = ("spectral", "paper")
+METHODS = ("spectral", "paper", "sampled")
 
 
 @dataclass(frozen=True)
@@ -36,12 +36,16 @@ class AnalysisOptions:
         Impulse density of every noise, 1..64.
     max_noises : int
         Most noises per channel (the strongest are kept), 1..64.
-    method : {"spectral", "paper"}
+    method : {"spectral", "paper", "sampled"}
         ``"paper"``: the paper's noises (one per quantized area, a residual floor) with
         weights relaxed through the evaluator. ``"spectral"`` (default): the paper's
         ellipses are only proposals; all parameters of all noises are fitted to the whole
         spectrum (:mod:`mi_gabor.analysis.spectral_fit`), starting from one moment
         ellipse per area that the paper's selection keeps (no XOR search).
+        ``"sampled"``: one noise per channel whose impulses draw their frequencies from a
+        table fitted to the spectrum (:mod:`mi_gabor.analysis.sampled_spectrum`), plus
+        the paper's cosines (its density is its own, measured:
+        ``sampled_spectrum.IMPULSES``).
     noise_budget : int
         ``"spectral"`` only: most noises over all channels, 0..192; 0 (default) means the
         count of those areas (one noise each, the residual floor included), which the

@@ -161,7 +161,7 @@ def analyze_with_details(
     h, w = image.shape[:2]
     n_ch = pca.channels.shape[2]
     chans: list[ChannelAnalysis] = []
-    for c in range(n_ch):
+    for c in range(n_ch if opts.method != "sampled" else 0):
         chans.append(
             analyze_channel(
                 pca.channels[..., c], levels=opts.levels,
@@ -188,7 +188,14 @@ def analyze_with_details(
     desc = Descriptor(example, pca.transform, channels0, seed=int(opts.seed))
     clock.end(1.0)
 
-    if opts.method == "paper":
+    if opts.method == "sampled":  # one sampled-frequency noise per channel, no ellipses
+        from .sampled_spectrum import sampled_channels
+
+        chans, parts = sampled_channels(pca.channels, opts, clock)
+        desc = desc.replace(channels=tuple(parts))
+        relaxation = RelaxationResult([np.zeros(0) for _ in parts], [np.zeros(0) for _ in parts],
+                                      [np.zeros(0) for _ in parts], [])
+    elif opts.method == "paper":
         clock.begin("weight relaxation")
         masks = [ch.masks for ch in chans]
         relaxation = relax_weights(
@@ -221,9 +228,8 @@ def analyze_with_details(
     zoom = TILES / HISTOGRAM_SPAN
     noise = synthesize(desc, TILES * w, TILES * h, stage="noise", zoom=zoom)
     hists = [histogram_map(noise[..., c], pca.channels[..., c]) for c in range(n_ch)]
-    desc = desc.replace(
-        channels=tuple(Channel(c.noises, c.cosines, hm) for c, hm in zip(desc.channels, hists))
-    )
+    desc = desc.replace(channels=tuple(replace(c, histogram=hm)
+                                       for c, hm in zip(desc.channels, hists)))
     clock.end(1.0)
     timings["total"] = time.perf_counter() - start
 

@@ -33,10 +33,12 @@ import numpy as np
 from .errors import MiGaborError
 
 FORMAT = "mi-gabor-descriptor"
-#: The version :meth:`Descriptor.save` writes. Version 1 (indented, float64 values, noises
-#: as objects, H as 128 floats) still loads.
-VERSION = 2
-READABLE_VERSIONS = (1, 2)
+#: The newest version. Version 3 adds a channel's optional ``spectrum`` (a sampled-frequency
+#: noise, :mod:`mi_gabor.spectral_table`); :meth:`Descriptor.save` writes version 2, as
+#: before, for a descriptor without one, so such files stay readable by older mi-gabor.
+#: Version 1 (indented, float64 values, noises as objects, H as 128 floats) still loads.
+VERSION = 3
+READABLE_VERSIONS = (1, 2, 3)
 HISTOGRAM_BINS = 128
 
 #: Power of the spectral blob relative to its peak on the ellipse that
@@ -191,11 +193,13 @@ class HistogramMap:
 
 @dataclass(frozen=True)
 class Channel:
-    """One decorrelated colour channel: its noises, cosine waves and H."""
+    """One decorrelated colour channel: its noises, cosine waves and H, and optionally
+    one sampled-frequency noise (:class:`~mi_gabor.spectral_table.SpectralTable`)."""
 
     noises: tuple[GaborNoise, ...]
     cosines: tuple[CosineWave, ...]
     histogram: HistogramMap
+    spectrum: Any = None
 
 
 @dataclass(frozen=True)
@@ -256,8 +260,12 @@ class Descriptor:
     def nbytes(self) -> dict[str, int]:
         """Bytes that the evaluator keeps in memory, as float32/uint32 arrays.
 
-        Returns a dict with ``noises``, ``cosines``, ``histogram``, ``color`` and ``total``.
+        Returns a dict with ``noises``, ``cosines``, ``histogram``, ``color``, ``spectra``
+        (sampled-frequency noises: per table bin a 32-bit alias word and a float32
+        amplitude, plus weight, bandwidth, count and seed) and ``total``.
         """
+        from .spectral_table import half_plane_shape
+
         # weight, frequency, orientation, scale (2), rotation, bandwidth, count, seed
         per_noise = 9 * 4
         per_cos = 4 * 4
@@ -267,6 +275,8 @@ class Descriptor:
             "cosines": self.n_cosines() * per_cos,
             "histogram": self.n_channels * per_hist,
             "color": (3 + 3 * self.n_channels) * 4,
+            "spectra": sum(8 * math.prod(half_plane_shape(c.spectrum.side)) + 16
+                           for c in self.channels if c.spectrum is not None),
         }
         out["total"] = sum(out.values())
         return out
@@ -291,9 +301,10 @@ class Descriptor:
         stored as columns (one list per parameter), and H as 16-bit values over its
         range, base64-encoded. Loading it gives :meth:`compact`, not ``self``.
         """
+        sampled = any(c.spectrum is not None for c in self.channels)
         return {
             "format": FORMAT,
-            "version": VERSION,
+            "version": VERSION if sampled else 2,
             "seed": self.seed,
             "example": {
                 "width": self.example.width,
@@ -322,6 +333,7 @@ class Descriptor:
                         "phase": _f32([w.phase for w in c.cosines], "phase"),
                     },
                     "histogram": _encode_histogram(c.histogram),
+                    **({} if c.spectrum is None else {"spectrum": _encode_table(c.spectrum)}),
                 }
                 for c in self.channels
             ],
@@ -446,6 +458,20 @@ def _encode_histogram(h: HistogramMap) -> dict[str, Any]:
     }
 
 
+def _encode_table(t: Any) -> dict[str, Any]:
+    """A :class:`~mi_gabor.spectral_table.SpectralTable` as JSON (levels as base64 bytes)."""
+    import base64
+
+    return {
+        "side": t.side,
+        "weight": _f32(t.weight, "spectrum.weight"),
+        "bandwidth": _f32(t.bandwidth, "spectrum.bandwidth"),
+        "impulses_per_cell": t.impulses_per_cell,
+        "exponent": _f32(t.exponent, "spectrum.exponent"),
+        "levels_u8": base64.b64encode(bytes(t.levels)).decode("ascii"),
+    }
+
+
 def _decode_histogram_values(lo: float, hi: float, text: str) -> tuple[float, ...] | None:
     """The 128 values of a stored H, or None if ``text`` is not 128 base64 uint16."""
     import base64
@@ -516,8 +542,9 @@ class _Parser:
             raise self.fail("format", f"must be '{FORMAT}', got {data.get('format')!r}")
         version = self.integer(data.get("version"), "version")
         if version not in READABLE_VERSIONS:
+            *first, last = map(str, READABLE_VERSIONS)
             raise self.fail("version", f"is {version}, this mi-gabor reads versions "
-                                       f"{' and '.join(map(str, READABLE_VERSIONS))}")
+                                       f"{', '.join(first)} and {last}")
         self.version = version
         d = self.obj(data, "", {"format", "version", "seed", "example", "color", "channels"})
         seed = self.integer(d["seed"], "seed", 0)
@@ -580,8 +607,38 @@ class _Parser:
                                                    "uint16 values in base64")
         return {"input_range": h["input_range"], "values": list(values)}
 
+    def spectrum(self, data: Any, where: str) -> Any:
+        """Version 3's sampled-frequency noise (its limits: :mod:`.descriptor_limits`)."""
+        import base64
+        import binascii
+
+        from .spectral_table import SpectralTable
+
+        t = self.obj(data, where, {"side", "weight", "bandwidth", "impulses_per_cell",
+                                   "exponent", "levels_u8"})
+        text = t["levels_u8"]
+        try:
+            levels = tuple(base64.b64decode(text, validate=True)) if isinstance(
+                text, str) else None
+        except (binascii.Error, ValueError):
+            levels = None
+        if levels is None:
+            raise self.fail(f"{where}.levels_u8", "must be bytes in base64")
+        return SpectralTable(
+            side=self.integer(t["side"], f"{where}.side", 1),
+            weight=float(self.number(t["weight"], f"{where}.weight", 0.0)),
+            bandwidth=float(self.number(t["bandwidth"], f"{where}.bandwidth", 0.0, True)),
+            impulses_per_cell=self.integer(t["impulses_per_cell"],
+                                           f"{where}.impulses_per_cell", 1),
+            levels=levels,
+            exponent=float(self.number(t["exponent"], f"{where}.exponent")),
+        )
+
     def channel(self, data: Any, where: str) -> Channel:
-        c = self.obj(data, where, {"noises", "cosines", "histogram"})
+        v3 = getattr(self, "version", VERSION) >= 3
+        c = self.obj(data, where, {"noises", "cosines", "histogram"},
+                     {"spectrum"} if v3 else frozenset())
+        spectrum = self.spectrum(c["spectrum"], f"{where}.spectrum") if "spectrum" in c else None
         if getattr(self, "version", VERSION) >= 2:
             c = {
                 "noises": self.rows(c["noises"], f"{where}.noises",
@@ -637,4 +694,4 @@ class _Parser:
         )
         if any(b < a for a, b in zip(values, values[1:])):
             raise self.fail(f"{where}.histogram.values", "must be non-decreasing")
-        return Channel(tuple(noises), tuple(cosines), HistogramMap((lo, hi), values))
+        return Channel(tuple(noises), tuple(cosines), HistogramMap((lo, hi), values), spectrum)

@@ -49,7 +49,11 @@ RANGES: dict[str, tuple[float, float]] = {
     "histogram_value": (-1e3, 1e3),
     "color_mean": (-10.0, 10.0),
     "color_basis": (-100.0, 100.0),
+    # a sampled-frequency noise's kernel: radius 1.21/a from 1210 px down to 1.2 px
+    "spectrum_bandwidth": (1e-3, 1.0),
 }
+#: A spectral table's side: even, in this range (at most 65 x 128 = 8320 bins).
+SPECTRUM_SIDE = (4, 128)
 #: The H input range must be at least this wide relative to max(1, |lo|, |hi|), so that
 #: float32 resolves its 127 intervals.
 MIN_HISTOGRAM_WIDTH = 1e-4
@@ -119,6 +123,28 @@ def check_limits(d: Any, source: str = "descriptor") -> None:
                         f"is too narrow for float32, got [{lo!r}, {hi!r}]")
         for i, v in enumerate(h.values):
             _in(source, f"{w}.histogram.values[{i}]", v, "histogram_value")
+        if ch.spectrum is not None:
+            _check_spectrum(source, f"{w}.spectrum", ch.spectrum)
+
+
+def _check_spectrum(source: str, w: str, t: Any) -> None:
+    from .spectral_table import LEVELS, half_plane_shape
+
+    lo, hi = SPECTRUM_SIDE
+    if not (lo <= t.side <= hi and t.side % 2 == 0):
+        raise _fail(source, f"{w}.side", f"must be an even integer in [{lo}, {hi}], got {t.side}")
+    rows, cols = half_plane_shape(t.side)
+    if len(t.levels) != rows * cols:
+        raise _fail(source, f"{w}.levels_u8", f"must hold {rows * cols} bytes for side "
+                    f"{t.side} ({rows} rows of {cols}), got {len(t.levels)}")
+    if not any(t.levels) or any(not 0 <= q <= LEVELS for q in t.levels):
+        raise _fail(source, f"{w}.levels_u8", "must have at least one non-empty bin")
+    _in(source, f"{w}.weight", t.weight, "weight")
+    _in(source, f"{w}.bandwidth", t.bandwidth, "spectrum_bandwidth")
+    if not 0.0 < t.exponent <= 1.0:
+        raise _fail(source, f"{w}.exponent", f"must be in (0, 1], got {t.exponent!r}")
+    if t.impulses_per_cell > 64:
+        raise _fail(source, f"{w}.impulses_per_cell", f"must be <= 64, got {t.impulses_per_cell}")
 
 
 # ----------------------------------------------------------------------------- JSON

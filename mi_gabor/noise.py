@@ -113,6 +113,7 @@ def gabor_noise(
     active: Any = True,
     envelope: Sequence[Any] | None = None,
     gradient: bool = False,
+    sampler: Any = None,
 ) -> Any:
     """One Gabor noise in D = len(y) dimensions, not normalised.
 
@@ -146,6 +147,13 @@ def gabor_noise(
         Also return the exact derivative with respect to ``y``, accumulated in the same
         loops from the same impulses (the kernel's closed-form derivative); with the
         isotropic envelope only (``envelope`` None).
+    sampler : callable, optional
+        Per-impulse carriers (Galerne et al. 2012): ``sampler(rng) -> (rng, F, phase,
+        amplitude)`` draws from the impulse's generator state ``rng`` (UInt32) a carrier
+        ``F`` (list of D Floats, cycles per noise-space unit), a phase (in turns) and an
+        amplitude (Float), e.g. :meth:`mi_gabor.spectral_table.TableSampler.draw`;
+        ``carrier`` must be None. The kernel is then
+        ``amplitude exp(-pi a^2 |d|^2) cos(2 pi (F . d + phase))``.
 
     Returns
     -------
@@ -157,6 +165,8 @@ def gabor_noise(
     """
     if gradient and envelope is not None:
         raise ValueError("gabor_noise: the gradient is that of the isotropic envelope only")
+    if sampler is not None and carrier is not None:
+        raise ValueError("gabor_noise: a sampler draws the carriers; carrier must be None")
     Float = type(y[0])
     UInt32 = dr.uint32_array_t(Float)
     Int32 = dr.int32_array_t(Float)
@@ -226,9 +236,14 @@ def gabor_noise(
                     row = dr.fma(q, dj, row)
                 form = row * d[i_] if form is None else dr.fma(row, d[i_], form)
             value = env = _exp2(dr.maximum(form, -100.0), Float, Int32)
-        if f_sub is not None:
-            phase = f_sub[0] * d[0]
-            for fk, dk in zip(f_sub[1:], d[1:]):
+        f_imp = f_sub
+        if sampler is not None:  # this impulse's carrier (per sub-cell side), phase, weight
+            rng, f_imp, phase, amp = sampler(rng)
+            f_imp = [f * side for f in f_imp]
+            env = env * amp
+        if f_imp is not None:
+            phase = f_imp[0] * d[0] if sampler is None else dr.fma(f_imp[0], d[0], phase)
+            for fk, dk in zip(f_imp[1:], d[1:]):
                 phase = dr.fma(fk, dk, phase)
             value = env * _cos_2pi(phase, Float)
         # Random sign from bit 31 - (i mod 16) of the sub-cell's sign word.
@@ -239,9 +254,9 @@ def gabor_noise(
             return rng, dr.select(inside, value, 0.0) + acc
         # d/dd_k [env cos(2 pi f.d)] = env_slope d_k value - 2 pi f_k env sin(2 pi f.d)
         grads = [env_slope * dk * value for dk in d]
-        if f_sub is not None:
+        if f_imp is not None:
             env_sin = env * _cos_2pi(phase - 0.25, Float)  # cos(2 pi (p - 1/4)) = sin(2 pi p)
-            grads = [dr.fma(-2.0 * math.pi * fk, env_sin, g) for fk, g in zip(f_sub, grads)]
+            grads = [dr.fma(-2.0 * math.pi * fk, env_sin, g) for fk, g in zip(f_imp, grads)]
         terms = [_flip_sign(t, sign, Float, UInt32) for t in (value, *grads)]
         return rng, tuple(dr.select(inside, t, 0.0) + a for t, a in zip(terms, acc))
 

@@ -19,6 +19,7 @@ import numpy as np
 
 from . import filtering as _filtering
 from . import noise as _noise
+from . import spectral_table as _spectral_table
 from .descriptor import HISTOGRAM_BINS, Descriptor
 from .errors import MiGaborError
 
@@ -83,6 +84,10 @@ class _ChannelArrays:
     # Which noises have f = 0 (a structural fact the trace specialises on; see refresh())
     zero_frequency: list[bool]
     counts: list[int]  # impulses per cell of each noise, as Python ints
+    # The channel's sampled-frequency noise (mi_gabor.spectral_table), if any
+    table: Any = None  # SpectralTable
+    table_words: Any = None  # (UInt32[bins], Float[bins]): alias table, amplitudes
+    table_seed: int = 0
 
 
 class _NoiseAt:
@@ -202,6 +207,10 @@ class ProceduralTexture:
                     n_cosines=len(cs),
                     zero_frequency=[n.frequency == 0.0 for n in ns],
                     counts=[n.impulses_per_cell for n in ns],
+                    table=ch.spectrum,
+                    table_words=None if ch.spectrum is None else _spectral_table.pack(
+                        ch.spectrum, m),
+                    table_seed=self._noise_seeds(ci, 4096)[-1],
                 )
             )
         return out
@@ -291,6 +300,8 @@ class ProceduralTexture:
             plain = footprint is None and grads is None
             if plain:
                 total = self._unfiltered_noises(arr, X, active, total)
+            if arr.table is not None:
+                total = self._sampled_noise(arr, X, footprint, active, total, grad, grads)
             for k in range(0 if plain else arr.n_noises):
                 nz = _NoiseAt(arr, UInt32(k), Float, self.depth_axis)
                 w, a, seed, ca, sa = nz.weight, nz.bandwidth, nz.seed, nz.cos_a, nz.sin_a
@@ -387,6 +398,32 @@ class ProceduralTexture:
                 max_iterations=-1,
             )
         return total
+
+    def _sampled_noise(self, arr: _ChannelArrays, X: Sequence[Any], footprint: Any,
+                       active: Any, total: Any, grad: list[Any], grads: Any) -> Any:
+        """``total + w G(X)`` for the channel's sampled-frequency noise (its impulses draw
+        their carriers from the table); with ``grads``, its derivative goes into ``grad``."""
+        t = arr.table
+        if footprint is not None:
+            raise MiGaborError(
+                f"descriptor {self.descriptor.example.name!r}: a sampled-spectrum channel "
+                "cannot be filtered by the pixel footprint yet; evaluate it with "
+                "filter 'none'.")
+        Float = type(X[0])
+        dim = len(X)
+        sampler = _spectral_table.TableSampler(*arr.table_words, t.side, Float, dim)
+        norm = dr.opaque(Float, t.weight * _spectral_table.unit_variance_scale(
+            t.bandwidth, t.impulses_per_cell, dim))
+        seed = dr.opaque(dr.uint32_array_t(Float), arr.table_seed)
+        a = dr.opaque(Float, t.bandwidth)
+        out = _noise.gabor_noise(list(X), a, None, t.impulses_per_cell, seed, active,
+                                 gradient=grads is not None, sampler=sampler)
+        if grads is None:
+            return dr.fma(norm, out, total)
+        g, gy = out
+        for i, gi in enumerate(gy):
+            grad[i] = dr.fma(norm, gi, grad[i])
+        return dr.fma(norm, g, total)
 
     def _add_noise(self, arr: _ChannelArrays, idx: Any, X: Sequence[Any], gaussian: bool,
                    n_imp: int, active: Any, total: Any) -> Any:

@@ -77,20 +77,25 @@ def describe(d, source: str = "", file_bytes: int | None = None) -> str:
                 f" a={n.bandwidth:.4g} N={n.impulses_per_cell}"
                 f"  | ellipse at ({c[0]:.3f},{c[1]:.3f}) radii ({r[0]:.3f},{r[1]:.3f})"
             )
+        t = ch.spectrum
+        if t is not None:
+            lines.append(f"    sampled noise  w={t.weight:.4g} a={t.bandwidth:.4g} "
+                         f"N={t.impulses_per_cell} table {t.side}x{t.side} (half plane, "
+                         f"{sum(q > 0 for q in t.levels)} bins used) exponent {t.exponent:g}")
         for w in ch.cosines:
             lines.append(f"    cosine A={w.amplitude:.4g} f=({w.frequency[0]:.4g},"
                          f"{w.frequency[1]:.4g}) phase={w.phase:.3f}")
     lines.append(
         f"memory     {nb['total']} bytes in the evaluator (noises {nb['noises']}, cosines "
-        f"{nb['cosines']}, H {nb['histogram']}, colour {nb['color']})"
+        f"{nb['cosines']}, H {nb['histogram']}, colour {nb['color']}"
+        + (f", spectral tables {nb['spectra']})" if nb["spectra"] else ")")
     )
     if file_bytes is not None:
-        from ..descriptor import VERSION
-
         compact = len(d.to_json()) + 1
+        version = d.to_dict()["version"]
         lines.append(f"file       {file_bytes} bytes on disk"
                      + ("" if file_bytes <= compact else
-                        f" ({compact} once saved again, in format version {VERSION})"))
+                        f" ({compact} once saved again, in format version {version})"))
     lines.append(
         f"example    {d.example_nbytes()} bytes as an 8-bit bitmap: the descriptor is "
         f"{d.example_nbytes() / max(nb['total'], 1):.1f}x smaller"
@@ -569,7 +574,7 @@ def build_parser() -> argparse.ArgumentParser:
                         f"the energy-based weights (default: {a['iterations']})")
     s.add_argument("--seed", type=_seed, default=None,
                    help=f"the descriptor's seed, integer in [0, 2^32) (default: {a['seed']})")
-    s.add_argument("--method", choices=("spectral", "paper"), default=None,
+    s.add_argument("--method", choices=("spectral", "paper", "sampled"), default=None,
                    help="paper: the paper's noises, one per quantized spectrum area, weights "
                         "relaxed through the evaluator; spectral: one moment ellipse per area "
                         "as a start, all noises fitted jointly on the whole spectrum, at most "
