@@ -228,3 +228,27 @@ def test_sampled_analysis_recovers_the_spectrum():
     assert max(dist) <= 1 or max(mirror) <= 1
     assert log_spectrum_distance(example, out) < 0.25
     assert out.std() == pytest.approx(example.std(), rel=0.15)
+
+
+def test_plugin_and_synth_refuse_footprint_filtering_in_one_sentence(tmp_path):
+    import mitsuba as mi
+
+    from mi_gabor.app.cli import main
+
+    path = tmp_path / "s.json"
+    _descriptor(_table({(5, 2): 1.0})).save(path)
+    mi.set_variant("llvm_ad_rgb")
+    import mi_gabor
+
+    mi_gabor.register()
+    with pytest.raises(Exception, match="sampled-spectrum channels, which cannot be filtered"):
+        mi.load_dict({"type": "gabor_noise", "filename": str(path)})
+    tex = mi.load_dict({"type": "gabor_noise", "filename": str(path), "filter": "none"})
+    assert tex is not None
+    out = tmp_path / "o.png"
+    assert main(["synth", str(path), "-o", str(out), "--size", "16", "16",
+                 "--zoom", "0.5"]) != 0
+    assert not out.exists()
+    assert main(["synth", str(path), "-o", str(out), "--size", "16", "16", "--zoom", "0.5",
+                 "--filter", "none"]) == 0
+    assert out.exists()
