@@ -37,8 +37,15 @@ SAME_FLOOR = {"wasserstein1": 0.001, "ciede2000": 0.25}
 
 
 def impulse_pairs(descriptor: Any, dim: int = 2) -> int:
-    """Impulse-point pairs a lookup evaluates: 3^dim cells x impulses, over all noises."""
-    return sum(3**dim * n.impulses_per_cell for c in descriptor.channels for n in c.noises)
+    """Impulse-point pairs a lookup evaluates: 3^dim cells x impulses, over all noises
+    (a sampled-spectrum channel's noise counts as one)."""
+    return sum(3**dim * n.impulses_per_cell for c in descriptor.channels for n in c.noises) + sum(
+        3**dim * c.spectrum.impulses_per_cell for c in descriptor.channels
+        if c.spectrum is not None)
+
+#: Analysis methods measured (the first is "ours" in the targets); ``sampled`` is the
+#: sampled-frequency noise (mi_gabor.analysis.sampled_spectrum), a row for comparison.
+METHODS = ("spectral", "paper", "sampled")
 
 
 def measure_texture(name: str, size: int = 256, seed: int = 0) -> dict[str, Any]:
@@ -52,7 +59,7 @@ def measure_texture(name: str, size: int = 256, seed: int = 0) -> dict[str, Any]
 
     example = read_image(scenes.example(name), min_size=16)
     row: dict[str, Any] = {"name": name, "size": list(example.shape[:2])}
-    for method in ("spectral", "paper"):
+    for method in METHODS:
         t0 = time.process_time()
         desc = analyze(example, method=method, seed=seed, name=name)
         cpu = time.process_time() - t0
@@ -140,7 +147,7 @@ def _print(result: dict[str, Any], figure3: tuple[str, ...]) -> None:
     print(head + f" {'bytes':>6s} {'pairs':>5s} {'cpu s':>6s}")
     for r in result["rows"]:
         star = "*" if r["name"] in figure3 else " "
-        for method in ("spectral", "paper", "rpn"):
+        for method in (*METHODS, "rpn"):
             m = r[method]
             vals = " ".join(f"{f.format(m[k]):>7s}" for k, _, f in cols)
             extra = ""
@@ -154,6 +161,10 @@ def _print(result: dict[str, Any], figure3: tuple[str, ...]) -> None:
         v = t[k]
         print(f"{k}: ours {v['ours']:.3f}, random phase {v['rpn']:.3f} (target <= 1.1x): "
               f"{'met' if v['met'] else 'NOT met'}")
+    key = {"median_log_spectrum": "log_spectrum", "median_spectrum_tv": "spectrum_tv"}
+    for method in METHODS[1:]:
+        meds = [statistics.median(r[method][m] for r in result["rows"]) for m in key.values()]
+        print(f"--method {method}: median log spectrum {meds[0]:.3f}, median TV {meds[1]:.3f}")
     f3 = t["figure3_at_or_below_rpn"]
     print(f"Figure 3 textures at or below random phase on log spectrum: "
           f"{len(f3['textures'])} of 6 {f3['textures']} (target >= 4): "
