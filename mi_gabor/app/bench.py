@@ -9,6 +9,7 @@ at 1 spp (CPU-seconds), first render in a fresh process with an empty kernel cac
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import os
@@ -72,35 +73,50 @@ def kernel_evaluations_per_point(descriptor: Descriptor, dim: int = 2) -> int:
     return sum(3**dim * n.impulses_per_cell for ch in descriptor.channels for n in ch.noises)
 
 
-def bench_throughput(repeats: int = 3, size: int = BENCH_SIZE) -> dict[str, float]:
-    """Steady-state evaluation of the bench descriptor on a size x size grid (RGB stage).
+def bench_throughput(repeats: int = 5, size: int = BENCH_SIZE) -> dict[str, float]:
+    """Steady-state evaluation of the bench descriptor on a size x size grid (RGB stage),
+    and its speed against the kernel before issue 9 (:mod:`.reference_kernel`).
 
     CPU-seconds (``time.process_time``, all threads; wall times on a shared machine
-    say more about the neighbours): the first call, then the fastest of ``repeats``.
-    ``kernel_evals_per_point`` counts the pairs of the reference algorithm (3^D cells of
-    side r); the 2D evaluator computes fewer (25 sub-cells of side r/2).
+    say more about the neighbours): the first call, then the fastest of ``repeats``,
+    the two kernels alternated call by call through the same texture and points so that
+    the neighbours' load weighs on both alike. ``points_per_s_vs_original`` is the ratio
+    of the two fastest times. ``kernel_evals_per_point`` counts the pairs of the
+    original algorithm (3^D cells of side r); the 2D evaluator computes fewer.
     """
     from ..texture import ProceduralTexture, synthesize
     from ..variant import ensure_variant
+    from .reference_kernel import original_kernel
 
     ensure_variant()
     d = bench_descriptor()
     tex = ProceduralTexture(d)
-    times = []
-    for _ in range(repeats + 1):
-        t0 = time.process_time()
-        synthesize(tex, size, size)
-        times.append(time.process_time() - t0)
-    steady = float(min(times[1:]))
+
+    def timed(original: bool) -> float:
+        with original_kernel() if original else contextlib.nullcontext():
+            t0 = time.process_time()
+            synthesize(tex, size, size)
+            return time.process_time() - t0
+
+    first = timed(False)
+    timed(True)  # the original's compile
+    times: dict[bool, list[float]] = {False: [], True: []}
+    for i in range(repeats):
+        for original in (bool(i % 2), not i % 2):
+            times[original].append(timed(original))
+    steady, original_s = float(min(times[False])), float(min(times[True]))
     points = size * size
     per_point = kernel_evaluations_per_point(d)
     return {
         "size": size,
-        "first_call_warm_cache_s": times[0],
+        "first_call_warm_cache_s": first,
         "steady_s": steady,
         "points_per_s": points / steady,
         "kernel_evals_per_point": per_point,
         "kernel_evals_per_s": points * per_point / steady,
+        "original_steady_s": original_s,
+        "points_per_s_vs_original": original_s / steady,
+        "points_per_s_vs_original_median": float(np.median(times[True]) / np.median(times[False])),
     }
 
 
@@ -294,6 +310,9 @@ def _print_table(r: dict[str, Any]) -> None:
           f"({r['size']}^2 in {r['steady_s']:.3f} CPU-s)")
     print(f"  kernel evaluations/s     {r['kernel_evals_per_s']:.3g}  "
           f"({r['kernel_evals_per_point']} per point)   target >= 1e9")
+    print(f"  vs the original kernel   {r['points_per_s_vs_original']:.2f}x  (median "
+          f"{r['points_per_s_vs_original_median']:.2f}x; original {r['original_steady_s']:.3f} "
+          "CPU-s)   target >= 2x")
     print(f"  first call, empty cache  {r['first_call_s']:.2f}s  (import {r['import_s']:.2f}s)"
           f"   target <= 2 s")
     print(f"  first call, warm cache   {r['first_call_warm_cache_s']:.2f}s")
