@@ -93,6 +93,16 @@ def hash_u32(x: Any) -> Any:
     return x ^ (x >> 16)
 
 
+def _mix_u32(x: Any) -> Any:
+    """:func:`hash_u32` without its last xorshift, the per-sub-cell seed: its top bits
+    (the signs, and through the LCG's multiply every position) are as well mixed; the
+    last xorshift only spreads them into the low bits."""
+    x = x ^ (x >> 16)
+    x = x * 0x7FEB352D
+    x = x ^ (x >> 15)
+    return x * 0x846CA68B
+
+
 def hash_u32_int(x: int) -> int:
     """:func:`hash_u32` on a Python int (taken modulo 2^32): the same bits, for seeds
     computed once on the host so that every backend gets identical ones."""
@@ -261,10 +271,10 @@ def gabor_noise(
         return rng, tuple(dr.select(inside, t, 0.0) + a for t, a in zip(terms, acc))
 
     def sub_cell(h, rel, acc):
-        # One LCG step gives the sign word (top 16 bits) and the extra-impulse draw
-        # (low 16 bits, a bijection of the hash's low bits: well mixed).
-        rng = h * _LCG_MUL + _LCG_ADD
-        words = rng
+        # The seed itself is the sign word (its top 16 bits, the best mixed) and the
+        # extra-impulse draw (low 16 bits); positions come from the LCG steps after it.
+        # (A separate LCG step for the word cost 5 % of the evaluation for nothing.)
+        rng = words = h
         if unrolled:
             extra = None
             if isinstance(impulses_per_cell, int) and rem:
@@ -315,8 +325,11 @@ def gabor_noise(
             rest = rest // reach
             h = hash_u32(h ^ (cell_u[ax] + UInt32(o)))
             rel_rows.append(frac1[ax] - Float(o))
+        # The sub-cell's seed is a third of the work per sub-cell: a cheaper mix (mean
+        # periodograms over 32 seeds unchanged; a one-multiply one correlated the signs
+        # of neighbouring sub-cells and lost half of a sparse noise's variance).
         for ox in range(-k, k + 1):
-            hc = hash_u32(h ^ (cell_u[0] + (ox & 0xFFFFFFFF)))
+            hc = _mix_u32(h ^ (cell_u[0] + (ox & 0xFFFFFFFF)))
             acc = sub_cell(hc, [frac1[0] - float(ox), *rel_rows], acc)
         return c + 1, acc
 
