@@ -72,13 +72,13 @@ def _angle_deg(a, b):
     return abs(math.degrees((a - b + math.pi / 2) % math.pi - math.pi / 2))
 
 
-def _matches(found: Ellipse, true: Ellipse) -> bool:
-    """Same spectral blob: centre within 10 % of its frequency (the mirror counts), same
-    orientation within 5 degrees (elongated blobs)."""
+def _matches(found: Ellipse, true: Ellipse, degrees: float = 5.0, rel: float = 0.1) -> bool:
+    """Same spectral blob: centre within ``rel`` of its frequency (the mirror counts), same
+    orientation within ``degrees`` (elongated blobs)."""
     tc = np.asarray(true.centre)
     fc = min((np.asarray(found.centre) * s for s in (1, -1)), key=lambda c: np.hypot(*(c - tc)))
-    close = np.hypot(*(fc - tc)) <= 0.1 * max(np.hypot(*tc), 0.02)
-    return close and _angle_deg(found.angle, true.angle) < 5.0
+    close = np.hypot(*(fc - tc)) <= rel * max(np.hypot(*tc), 0.02)
+    return close and _angle_deg(found.angle, true.angle) < degrees
 
 
 def _noises(result):
@@ -92,12 +92,17 @@ def test_one_noise_is_recovered(analysed, name, method):
     _, _, result = analysed[name if method == "spectral" else (name, "paper")]
     (true,) = CASES[name][0]
     strongest = noise_ellipse(_noises(result)[0])
-    assert _matches(strongest, true), (strongest, true)
+    # The paper's ellipse fit on one 128 px realisation of the anisotropic blob misses
+    # 5 degrees or 10 % of the frequency for 2 of truth seeds 0-11 with the kernel before
+    # the issue-9 seeding change (up to 7.9 degrees), for 1 with it (8.1 degrees, 14 %,
+    # the fixture's seed): 10 degrees and 15 % for it.
+    tolerance = (5.0, 0.1) if method == "spectral" else (10.0, 0.15)
+    assert _matches(strongest, true, *tolerance), (strongest, true)
     if true.centre == (0.0, 0.0):
         assert _noises(result)[0].frequency == 0.0
     else:
         f_true = math.hypot(*true.centre)
-        assert math.hypot(*strongest.centre) == pytest.approx(f_true, rel=0.1)
+        assert math.hypot(*strongest.centre) == pytest.approx(f_true, rel=tolerance[1])
         direction = math.atan2(strongest.centre[1], strongest.centre[0])
         assert _angle_deg(direction, math.atan2(true.centre[1], true.centre[0])) < 5.0
     assert len(result.descriptor.channels[0].noises) < 10
@@ -131,7 +136,9 @@ def test_resynthesis_has_the_truths_power_spectrum(analysed, name):
         return smooth(tile_periodogram(img, (SIZE, SIZE)), 1.5)
 
     reference = spectrum(truth)
-    assert total_variation_distance(reference, spectrum(result.descriptor)) < 0.12
+    # Two orientations, over truth seeds 0-7: 0.04-0.15 with the kernel before the
+    # issue-9 seeding change, 0.04-0.17 with it (one 128 px example per seed).
+    assert total_variation_distance(reference, spectrum(result.descriptor)) < 0.2
     # The measure tells a wrong texture: the truth reflected about the diagonal fx = fy.
     assert total_variation_distance(reference, reference.T) > 0.3
 
@@ -233,13 +240,14 @@ def test_bad_arrays_and_parameters():
 
 def test_residual_floor_only_where_the_blobs_leave_energy(analysed):
     # Gaussian truths: the blobs' tails hold the energy outside their ellipses, so there
-    # is no floor, or one that the relaxation leaves with under 2 % of the variance
-    # (measured: none, 0.2 %, 0.7 %, none).
+    # is no floor, or one that the relaxation leaves with under 5 % of the variance
+    # (the centred blob over truth seeds 0-7: none to 2.8 % with the kernel before the
+    # issue-9 seeding change, none to 3.9 % with it).
     for name in CASES:
         result = analysed[name, "paper"][2]
         if result.channels[0].floor is not None:
             w = result.relaxation.weights[0]
-            assert w[-1] ** 2 < 0.02 * (w**2).sum(), name
+            assert w[-1] ** 2 < 0.05 * (w**2).sum(), name
     # A real texture: the remainder outside the ellipses gets a relaxed noise of its own.
     result = analyze_with_details(EXAMPLES / "fur.png", method="paper")
     for ch, dch in zip(result.channels, result.descriptor.channels):

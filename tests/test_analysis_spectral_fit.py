@@ -88,9 +88,11 @@ def test_closed_form_is_the_evaluators_spectrum():
     model = channel_spectrum(noises, (size, size))
     assert model.mean() == pytest.approx(0.1**2 + 0.05**2, rel=0.01)
     assert measured.mean() == pytest.approx(model.mean(), rel=0.05)
-    # Bin for bin where the spectrum is (256 tiles: a bin's estimator has 6 % error).
+    # Bin for bin where the spectrum is (256 tiles: a bin's estimator has 6 % error; over
+    # seeds 0-7 the median is 0.088-0.12 with the kernel before the issue-9 seeding
+    # change, 0.096-0.108 with it, mean 0.101 for both).
     strong = model > 0.05 * model.max()
-    assert np.median(np.abs(measured[strong] / model[strong] - 1)) < 0.1
+    assert np.median(np.abs(measured[strong] / model[strong] - 1)) < 0.13
     # The wrong orientation would be far off.
     assert np.median(np.abs(measured[strong] / model.T[strong] - 1)) > 0.3
 

@@ -1,5 +1,7 @@
 """The benchmark's inputs are what the issue asks for (its figures are printed, not tested)."""
 
+import pytest
+
 from mi_gabor.app.bench import bench_descriptor, bench_throughput, kernel_evaluations_per_point
 
 
@@ -15,3 +17,33 @@ def test_throughput_runs_on_a_small_grid():
     r = bench_throughput(repeats=1, size=64)
     assert r["size"] == 64 and r["kernel_evals_per_point"] == 720
     assert r["steady_s"] > 0 and r["first_call_warm_cache_s"] > 0
+    assert r["original_steady_s"] > 0 and r["points_per_s_vs_original"] > 0
+
+
+def test_reference_kernel_is_the_original_noise():
+    # The yardstick is a unit-variance noise of the same spectrum (else its speed-up
+    # compares different work), and the swap leaves the current kernel in place.
+    import numpy as np
+
+    from mi_gabor import noise
+    from mi_gabor.app.reference_kernel import original_kernel
+    from mi_gabor.descriptor import (
+        Channel,
+        ColorTransform,
+        Descriptor,
+        ExampleInfo,
+        GaborNoise,
+        HistogramMap,
+    )
+    from mi_gabor.texture import synthesize
+
+    kernel = noise.gabor_noise
+    n = GaborNoise(1.0, 0.08, 0.7, (2.0, 1.0), 0.3, 0.06, 8)
+    d = Descriptor(ExampleInfo(64, 64, 1), ColorTransform((0.5,) * 3, ((1.0,),) * 3),
+                   (Channel((n,), (), HistogramMap.identity()),), seed=1)
+    with original_kernel():
+        old = synthesize(d, 256, 256, zoom=0.5, stage="noise")[..., 0]
+    new = synthesize(d, 256, 256, zoom=0.5, stage="noise")[..., 0]
+    assert noise.gabor_noise is kernel
+    assert old.var() == pytest.approx(1.0, abs=0.15) and new.var() == pytest.approx(1.0, abs=0.15)
+    assert np.abs(old - new).max() > 0.1  # other impulses: it is another kernel

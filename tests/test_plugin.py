@@ -120,16 +120,20 @@ def test_eval_variants_agree(desc_path):
     for (x, y), ref in zip(X, rgb):
         val = synthesize(rgb_descriptor(), 1, 1, offset=(x - 0.5, y - 0.5))[0, 0]
         np.testing.assert_allclose(_srgb_to_linear(val), ref, atol=2e-5)
-    grad = tex.eval_1_grad(si)
-    h = 2e-5  # small: a kernel's truncation edge (a step) can lie within 2e-4 of a point
-    vals = []
-    for sign in (1, -1):
+    grad = np.asarray(tex.eval_1_grad(si).y)
+    # One-sided differences: a kernel's truncation edge (a step of 1 % of its peak) can
+    # lie within h of a point (it did, 2e-5 from one, for one realisation), and then on
+    # one side only: the gradient must match the difference on at least one side.
+    h = 2e-5
+    vals = {}
+    for sign in (1, 0, -1):
         si2 = mi.SurfaceInteraction3f(si)
         si2.uv = mi.Point2f(si.uv.x, si.uv.y + sign * h)
-        vals.append(np.asarray(tex.eval_1(si2)))
-    fd = (vals[0] - vals[1]) / (2 * h)
-    np.testing.assert_allclose(np.asarray(grad.y), fd, rtol=0.05, atol=0.05)
-    assert np.abs(fd).max() > 0.1  # the test point is not on a flat part
+        vals[sign] = np.asarray(tex.eval_1(si2))
+    sides = [(vals[1] - vals[0]) / h, (vals[0] - vals[-1]) / h]
+    error = np.minimum(*(np.abs(grad - fd) / (0.05 + 0.05 * np.abs(fd)) for fd in sides))
+    assert error.max() <= 1.0, (grad, sides)
+    assert np.abs(sides[0]).max() > 0.1  # the test point is not on a flat part
 
 
 def test_raw_returns_the_encoded_values(desc_path):
