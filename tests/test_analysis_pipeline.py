@@ -136,9 +136,7 @@ def test_resynthesis_has_the_truths_power_spectrum(analysed, name):
         return smooth(tile_periodogram(img, (SIZE, SIZE)), 1.5)
 
     reference = spectrum(truth)
-    # Two orientations, over truth seeds 0-7: 0.04-0.15 with the kernel before the
-    # issue-9 seeding change, 0.04-0.17 with it (one 128 px example per seed).
-    assert total_variation_distance(reference, spectrum(result.descriptor)) < 0.2
+    assert total_variation_distance(reference, spectrum(result.descriptor)) < 0.12
     # The measure tells a wrong texture: the truth reflected about the diagonal fx = fy.
     assert total_variation_distance(reference, reference.T) > 0.3
 
