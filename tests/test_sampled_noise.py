@@ -215,7 +215,8 @@ def test_sampled_analysis_recovers_the_spectrum():
     # An example with a known spectrum (one anisotropic Gabor noise, blob away from 0)
     example = synthesize(gray_descriptor([anisotropic_noise()], seed=3), 128, 128,
                          stage="channels")[..., 0]
-    example = 0.5 + 0.15 * example / example.std()
+    # 0.5 +- 3.3 sigma: a realisation can reach a little past [0, 1] (clipped: a few pixels)
+    example = np.clip(0.5 + 0.15 * example / example.std(), 0.0, 1.0)
     d = analyze(example, method="sampled")
     assert [c.spectrum is not None and not c.noises for c in d.channels] == [True]
     out = synthesize(d, 256, 256)[..., 0]
