@@ -33,7 +33,13 @@ class AnalysisOptions:
     seed : int
         The descriptor's seed, also used for the syntheses of the analysis, [0, 2^32).
     impulses_per_cell : int
-        Impulse density of every noise, 1..64.
+        Impulse density of every noise, 1..64. 4 (default) costs about half the
+        lookup time of 8 at the same spectrum and variance; measured on the bundled
+        examples (3 seeds each), the synthesized textures' log-spectrum distance, W1
+        and spectrum TV stay within a few percent of 8's, and the noise sum's excess
+        kurtosis before H (which H corrects) reaches 0.42 in size where 8 gives 0.21
+        (random-sign weights: the kernel before issue 9 had 0.3 at 8 with its
+        uniform weights).
     max_noises : int
         Most noises per channel (the strongest are kept), 1..64.
     method : {"spectral", "paper", "sampled"}
@@ -58,7 +64,7 @@ class AnalysisOptions:
     min_gain: float = DEFAULT_MIN_GAIN
     iterations: int = 6
     seed: int = 0
-    impulses_per_cell: int = 8
+    impulses_per_cell: int = 4
     max_noises: int = 9
     method: str = "spectral"
     noise_budget: int = 0
