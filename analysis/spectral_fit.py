@@ -63,6 +63,13 @@ MIN_SHARE = 2e-3
 NEW_ITERATIONS = 30
 GROW_ITERATIONS = 10
 FINAL_ITERATIONS = 100
+#: L-BFGS-B stops when an iteration lowers the loss (a sum over the bins) by less than
+#: this fraction: 1e-3 of a unit on a 32 x 32 grid, where one example's periodogram
+#: moves it by tens of units (its default, 2e-9, spent half the final fit's
+#: iterations below that).
+FTOL = 1e-7
+#: L-BFGS iterations of the final fit's polish on the fine grid.
+FINE_ITERATIONS = 15
 #: Smoothing (bins) of the spectra that the greedy steps compare (not the fit itself).
 ERROR_SMOOTHING = 1.5
 #: Examples at least twice this side are fitted on blocks of bins (2 x 2 for 96-143 px).
@@ -193,11 +200,16 @@ class _Channel:
         res = optimize.minimize(self._loss, full[free] / scale,
                                 args=(free, full, n, base, lv, scale),
                                 jac=True, method="L-BFGS-B", bounds=bounds,
-                                options={"maxiter": iterations})
+                                options={"maxiter": iterations, "ftol": FTOL})
         out = full.copy()
         out[free] = res.x * scale
         self.last_loss = float(res.fun) / lv.bins
         return out.reshape(n, N_PARAMS)
+
+    def loss(self, thetas: np.ndarray, lv: _Level) -> float:
+        """The Whittle loss of packed noises (per bin, as ``last_loss``)."""
+        m = lv.grid.spectrum(thetas)[0] + self.eps
+        return float(np.sum(lv.weight * (np.log(m) + lv.target / m)))
 
     def error(self, thetas: np.ndarray, lv: _Level | None = None) -> float:
         lv = lv or self.coarse
@@ -235,8 +247,8 @@ class _Channel:
         cannot pull them apart again): each is refitted jointly as a centred one, and
         the alternative stays if its loss is lower.
         """
-        self.optimise(thetas, centred, 0, lv=lv)
-        loss = self.last_loss
+        lv = lv or self.coarse
+        loss = self.loss(thetas, lv)
         for k in range(len(thetas)):
             if centred[k] or _overlap(thetas[k]) <= CENTRE_OVERLAP:
                 continue
@@ -375,8 +387,12 @@ def _fit_channels(powers, proposals, budget, mixing, exclude, max_per_channel, m
         if c is None or not len(c.fit.thetas):
             out.append(None)
             continue
-        thetas = c.optimise(c.fit.thetas, c.fit.centred, FINAL_ITERATIONS, lv=c.fine)
-        thetas, centred = c.centre_drifted(thetas, c.fit.centred, FINAL_ITERATIONS, lv=c.fine)
+        # Converged on the coarse grid (cheap), polished on the fine one (where a
+        # narrow peak's width is resolved).
+        thetas = c.optimise(c.fit.thetas, c.fit.centred, FINAL_ITERATIONS)
+        thetas, centred = c.centre_drifted(thetas, c.fit.centred, GROW_ITERATIONS)
+        if c.fine is not c.coarse:
+            thetas = c.optimise(thetas, centred, FINE_ITERATIONS, lv=c.fine)
         keep = np.exp(thetas[:, 0]) >= MIN_SHARE * c.variance
         if not keep.any():
             keep[np.argmax(thetas[:, 0])] = True

@@ -44,6 +44,10 @@ N_PARAMS = 6
 #: Terms narrower than this (standard deviation, cycles per pixel) are evaluated at
 #: their nearest periodic image only: the next is at least 1/2 away, exp(-25) down.
 NARROW = 0.07
+#: A term is evaluated within this many (marginal) standard deviations of its centre
+#: when that window is under half the grid: exp(-4.5^2 / 2) = 4e-5 of its peak is left
+#: out, below the fit's floor (1e-3 of the channel's mean power) for any term.
+WINDOW_REACH = 4.5
 
 
 def noise_theta(noise: GaborNoise) -> np.ndarray:
@@ -129,6 +133,8 @@ class SpectralGrid:
         self.fx = fx[: (w // p) * p].reshape(-1, p).mean(axis=1)
         self.fy = fy[: (h // p) * p].reshape(-1, p).mean(axis=1)
         self.shape = (len(self.fy), len(self.fx))
+        self._x0, self._dx = float(self.fx[0]), p / w
+        self._y0, self._dy = float(self.fy[0]), p / h
         # cycles^2 per pixel^2: the blocks' own variance and the estimator's kernel.
         self.widening = ((p * p - 1) / 12.0 + float(widening)) / (h * w)
 
@@ -188,10 +194,6 @@ class SpectralGrid:
             ])
             ox, oy = offs[:, 0], offs[:, 1]
         mx, my = sign * cx[owner], sign * cy[owner]
-        dx = self.fx[None, :] - mx[:, None]
-        dx = dx - np.round(dx) + ox[:, None]
-        dy = self.fy[None, :] - my[:, None]
-        dy = dy - np.round(dy) + oy[:, None]
         # q = u1^2 / t1^2 + u2^2 / t2^2 = A dx^2 + 2 B dx dy + C dy^2: the terms in dx
         # alone and dy alone are rows and columns, only the product needs the grid.
         ct, st = c[owner], s[owner]
@@ -200,16 +202,50 @@ class SpectralGrid:
         qc = st * st * it1 + ct * ct * it2
         qb = ct * st * (it1 - it2)
         lognorm = -np.log(2.0 * math.pi * t1 * t2)[owner]
-        ex = (-0.5 * qa)[:, None] * dx * dx
-        ey = (-0.5 * qc)[:, None] * dy * dy + lognorm[:, None]
-        g = np.multiply((-qb)[:, None, None] * dy[:, :, None], dx[:, None, :])
-        g += ex[:, None, :]
-        g += ey[:, :, None]
-        np.exp(g, out=g)
         amp = (v / z)[owner] * coef
-        out = np.tensordot(amp, g, axes=1)
-        cache = (k, owner, sign, coef, g, dx, dy, v, s1, s2, t1, t2, c, s, w1, w2, e, z)
-        return out, cache
+        h, w = self.shape
+        # A narrow term is evaluated on a window of WINDOW_REACH marginal standard
+        # deviations around its centre (all such terms share the largest window); the
+        # others on the whole grid.
+        tt1, tt2 = (t1 * t1)[owner], (t2 * t2)[owner]
+        hx = np.ceil(WINDOW_REACH * np.sqrt(ct * ct * tt1 + st * st * tt2) / self._dx)
+        hy = np.ceil(WINDOW_REACH * np.sqrt(st * st * tt1 + ct * ct * tt2) / self._dy)
+        small = (2 * hx + 1 < w / 2) & (2 * hy + 1 < h / 2) & (ox == 0) & (oy == 0)
+        out = np.zeros(h * w)
+        groups = []
+        for sel in (np.flatnonzero(small), np.flatnonzero(~small)):
+            if not len(sel):
+                continue
+            if sel is not None and small[sel[0]]:
+                lx, ly = int(hx[sel].max()), int(hy[sel].max())
+                jc = np.round((mx[sel] - self._x0) / self._dx).astype(int)
+                ic = np.round((my[sel] - self._y0) / self._dy).astype(int)
+                cols = (jc[:, None] - lx + np.arange(2 * lx + 1)) % w
+                rows = (ic[:, None] - ly + np.arange(2 * ly + 1)) % h
+                fx, fy = self.fx[cols], self.fy[rows]
+            else:
+                cols = rows = None
+                fx, fy = self.fx[None, :], self.fy[None, :]
+            dx = fx - mx[sel, None]
+            dx = dx - np.round(dx) + ox[sel, None]
+            dy = fy - my[sel, None]
+            dy = dy - np.round(dy) + oy[sel, None]
+            ex = (-0.5 * qa[sel])[:, None] * dx * dx
+            ey = (-0.5 * qc[sel])[:, None] * dy * dy + lognorm[sel, None]
+            g = np.multiply((-qb[sel])[:, None, None] * dy[:, :, None], dx[:, None, :])
+            g += ex[:, None, :]
+            g += ey[:, :, None]
+            np.exp(g, out=g)
+            if cols is None:
+                out += np.tensordot(amp[sel], g, axes=1).ravel()
+                flat = None
+            else:
+                flat = (rows[:, :, None] * w + cols[:, None, :]).ravel()
+                out += np.bincount(flat, weights=(amp[sel, None, None] * g).ravel(),
+                                   minlength=h * w)
+            groups.append((sel, flat, g, dx, dy))
+        cache = (k, owner, sign, coef, groups, v, s1, s2, t1, t2, c, s, w1, w2, e, z)
+        return out.reshape(h, w), cache
 
     def gradient(self, cache, weights: np.ndarray) -> np.ndarray:
         """Partials of ``sum(weights * spectrum)`` with respect to every packed parameter.
@@ -226,17 +262,23 @@ class SpectralGrid:
         """
         if cache is None:
             return np.zeros((0, N_PARAMS))
-        k, owner, sign, coef, g, dx, dy, v, s1, s2, t1, t2, c, s, w1, w2, e, z = cache
+        k, owner, sign, coef, groups, v, s1, s2, t1, t2, c, s, w1, w2, e, z = cache
         n = len(owner)
-        rg = g * np.asarray(weights, dtype=float)[None]
-        # Moments of R g in dx and dy (u1, u2 are their rotations): row and column sums
-        # for the separable ones, one batched product for dx dy.
-        col = rg.sum(axis=1)  # (n, W)
-        row = rg.sum(axis=2)  # (n, H)
-        srg = row.sum(axis=1)
-        x1, x2 = (col * dx).sum(axis=1), (col * dx * dx).sum(axis=1)
-        y1, y2 = (row * dy).sum(axis=1), (row * dy * dy).sum(axis=1)
-        xy = (np.matmul(rg, dx[:, :, None])[:, :, 0] * dy).sum(axis=1)
+        R = np.asarray(weights, dtype=float)
+        srg, x1, x2, y1, y2, xy = (np.zeros(n) for _ in range(6))
+        for sel, flat, g, dx, dy in groups:
+            if flat is None:
+                rg = g * R[None]
+            else:
+                rg = g * R.ravel()[flat].reshape(g.shape)
+            # Moments of R g in dx and dy (u1, u2 are their rotations): row and column
+            # sums for the separable ones, one batched product for dx dy.
+            col = rg.sum(axis=1)  # (n, W)
+            row = rg.sum(axis=2)  # (n, H)
+            srg[sel] = row.sum(axis=1)
+            x1[sel], x2[sel] = (col * dx).sum(axis=1), (col * dx * dx).sum(axis=1)
+            y1[sel], y2[sel] = (row * dy).sum(axis=1), (row * dy * dy).sum(axis=1)
+            xy[sel] = (np.matmul(rg, dx[:, :, None])[:, :, 0] * dy).sum(axis=1)
         ct, st = c[owner], s[owner]
         r_u1 = ct * x1 + st * y1
         r_u2 = ct * y1 - st * x1

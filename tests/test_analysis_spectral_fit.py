@@ -67,6 +67,53 @@ def test_gradient_matches_central_differences(pooling):
     assert np.abs(numeric - analytic).max() < 1e-6 * np.abs(analytic).max()
 
 
+def _oracle(thetas, shape, widening):
+    """The closed form summed over the 3 x 3 aliases on the whole grid (no windows)."""
+    from mi_gabor.measure import frequency_grid
+
+    h, w = shape
+    fx, fy = frequency_grid((h, w))
+    X, Y = np.meshgrid(fx, fy)
+    out = np.zeros((h, w))
+    for logv, cx, cy, ls1, ls2, phi in thetas:
+        v, s1, s2 = math.exp(logv), math.exp(ls1), math.exp(ls2)
+        rot = np.array([[math.cos(phi), -math.sin(phi)], [math.sin(phi), math.cos(phi)]])
+        cov = rot @ np.diag([s1 * s1, s2 * s2]) @ rot.T
+        c = np.array([cx, cy])
+        e = math.exp(-0.5 * c @ np.linalg.solve(cov, c))
+        wide = cov + np.eye(2) * widening / (h * w)
+        inv = np.linalg.inv(wide)
+        norm = 1.0 / (2 * math.pi * math.sqrt(np.linalg.det(wide)))
+        for mean, coef in ((c, 1.0), (-c, 1.0), (0 * c, 2 * e)):
+            for ax in (-1, 0, 1):
+                for ay in (-1, 0, 1):
+                    dx, dy = X - mean[0] - ax, Y - mean[1] - ay
+                    q = inv[0, 0] * dx * dx + 2 * inv[0, 1] * dx * dy + inv[1, 1] * dy * dy
+                    out += v / (2 + 2 * e) * coef * norm * np.exp(-0.5 * q)
+    return out
+
+
+def test_windowed_terms_match_the_whole_grid_oracle():
+    # On 128 x 128 the narrow terms are evaluated on windows (and near the edge of the
+    # grid the windows wrap): the result must be the all-aliases, whole-grid sum.
+    thetas = THETAS.copy()
+    thetas[:, 3:5] -= math.log(3.0)  # narrow: windows
+    thetas = np.vstack([thetas, THETAS[1]])  # and a wide one on the whole grid
+    grid = SpectralGrid((128, 128), widening=1 / 3)
+    got = grid.spectrum(thetas)[0]
+    want = _oracle(thetas, (128, 128), 1 / 3)
+    assert np.abs(got - want).max() < 1e-4 * want.max()
+    R = np.random.default_rng(1).normal(size=grid.shape)
+    _, cache = grid.spectrum(thetas)
+    analytic = grid.gradient(cache, R)
+    for k, p in [(0, 1), (0, 5), (3, 2), (2, 3), (4, 4)]:
+        d = np.zeros_like(thetas)
+        d[k, p] = 1e-6
+        numeric = ((grid.spectrum(thetas + d)[0] - grid.spectrum(thetas - d)[0])
+                   * R).sum() / 2e-6
+        assert numeric == pytest.approx(analytic[k, p], rel=1e-4, abs=1e-9)
+
+
 def test_pooled_grid_is_the_mean_of_the_fine_one():
     wide = THETAS.copy()
     wide[:, 3:5] += math.log(1.5)
