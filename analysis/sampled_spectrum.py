@@ -32,8 +32,12 @@ from .stages import StageClock
 
 #: Largest table side (bins of 1 / 64 cycles per pixel), the metric's largest crop too.
 MAX_SIDE = 64
-#: Kernel blur, as the standard deviation of its power spectrum in table bins.
-BLUR_BINS = 0.5
+#: Kernel blur, as the standard deviation of its power spectrum in table bins. A narrower
+#: kernel is wider in space: fewer impulses per pixel at the same cost, whose few
+#: carriers leave most bins empty in a window (median log-spectrum distance on the
+#: bundled examples, 30 iterations, exponent 1: 0.3 bins 0.456, 0.5 0.309, 1.0 0.175,
+#: 1.5 0.177, 2.0 0.192; exponent 0.5: 0.75 0.166, 1.0 0.168, 1.25 0.171).
+BLUR_BINS = 1.0
 #: Impulses per cell of side r (the evaluator uses sub-cells of side r / 2): 25 N / 4
 #: impulse-point pairs per lookup and channel. Measured on the bundled examples (median
 #: log-spectrum distance / TV): N = 8 0.171 / 0.151, 16 0.168 / 0.136, 32 0.162 / 0.131.
