@@ -4,7 +4,7 @@ from a table fitted to the example's spectrum (Galerne, Lagae, Lefebvre & Dretta
 Per decorrelated channel, the target is the Welch spectrum of the example
 (:func:`mi_gabor.measure.welch_spectrum`, crops of side ``side``): an average over
 overlapping Hann-windowed crops, so the window's kernel is in it. The noise's expected
-Welch spectrum is the table, spread uniformly over each bin (the jitter), blurred by the
+Welch spectrum is the table (a carrier at each bin's centre), blurred by the
 kernel's Gaussian power spectrum and by the same window; that blur is separable and
 periodic, so the table is found by Richardson-Lucy deconvolution (non-negative, and it
 keeps the total) of the target by it. The table then goes to the half plane
@@ -71,8 +71,8 @@ def blur_kernel(side: int, blur_bins: float) -> np.ndarray:
     -------
     ndarray, shape (side,)
         Weights at integer bin offsets in ``np.fft.fftfreq`` order (periodic), sum 1:
-        a uniform bin, the kernel's Gaussian (std ``blur_bins``) and the squared
-        magnitude of the periodic Hann window's transform, circularly convolved.
+        the kernel's Gaussian (std ``blur_bins``) and the squared magnitude of the
+        periodic Hann window's transform, circularly convolved.
     """
     n = side * _OVERSAMPLE
     nu = np.fft.fftfreq(n, 1.0 / side)  # bins, periodic over side
@@ -84,9 +84,7 @@ def blur_kernel(side: int, blur_bins: float) -> np.ndarray:
     gauss = np.zeros(n)
     for wrap in range(-2, 3):  # periodic Gaussian
         gauss += np.exp(-0.5 * ((nu + wrap * side) / max(blur_bins, 1e-6)) ** 2)
-    box = (np.abs(nu) <= 0.5).astype(float)
-    spread = np.real(np.fft.ifft(np.fft.fft(gauss) * np.fft.fft(box)))
-    total = np.real(np.fft.ifft(np.fft.fft(spread) * np.fft.fft(window)))
+    total = np.real(np.fft.ifft(np.fft.fft(gauss) * np.fft.fft(window)))
     out = np.maximum(total[::_OVERSAMPLE], 0.0)
     return out / out.sum()
 

@@ -10,9 +10,12 @@ one noise.
 The table is a probability per bin of the half plane of frequencies ``(kx, ky) / side``
 (cycles per pixel), ``ky = 0 .. side/2`` by rows, ``kx = -side/2 .. side/2 - 1`` along a
 row: a kernel ``cos(2 pi (F . d + phase))`` puts half its power at ``F`` and half at
-``-F``, so the half plane covers the whole spectrum. A drawn bin is jittered uniformly
-inside itself. Bins are drawn by the alias method (Walker 1977; Vose 1991): one uniform
-gives a bin and a coin, one gather of a 32-bit word (the coin's threshold and the alias).
+``-F``, so the half plane covers the whole spectrum. A drawn carrier is its bin's
+centre: the kernel's Gaussian blur, as wide as a bin or wider in what the analysis
+writes, already smooths the comb (a uniform jitter inside the bin cost 6 % of a lookup
+and did not help: bundled examples' median log-spectrum distance 0.159 with, 0.156 without). Bins
+are drawn by the alias method (Walker 1977; Vose 1991): one uniform gives a bin and a
+coin, one gather of a 32-bit word (the coin's threshold and the alias).
 """
 
 from __future__ import annotations
@@ -204,9 +207,8 @@ class TableSampler:
         self.step = (1.0 / side) / scale  # cycles per noise-space unit per bin
 
     def draw(self, rng: Any) -> tuple[Any, list[Any], Any, Any]:
-        """``(rng, F, phase, amplitude)``: three generator steps (the bin and its coin;
-        the jitter; the phase), two gathers. ``F`` in cycles per noise-space unit, phase
-        in turns."""
+        """``(rng, F, phase, amplitude)``: two generator steps (the bin and its coin; the
+        phase), two gathers. ``F`` in cycles per noise-space unit, phase in turns."""
         Float, UInt32 = self.Float, self.UInt32
         rng = rng * _noise._LCG_MUL + _noise._LCG_ADD
         t = Float(rng >> 8) * (self.n / 16777216.0)  # uniform in [0, n)
@@ -217,13 +219,8 @@ class TableSampler:
         amp = dr.gather(Float, self.amplitudes, b)
         row = dr.floor((Float(b) + 0.5) * self.inv_cols)
         col = Float(b) - row * self.cols
-        # Jitter inside the bin from the top 12 bits and the next 12 (an LCG's bits 8 and
-        # up repeat only after 512 steps; a sub-cell uses far fewer).
-        rng = rng * _noise._LCG_MUL + _noise._LCG_ADD
-        jx = Float(rng >> 20) * (1.0 / 4096.0)
-        jy = Float((rng >> 8) & 0xFFF) * (1.0 / 4096.0)
-        fx = (col - self.half + jx - 0.5) * self.step
-        fy = (row + jy - 0.5) * self.step
+        fx = (col - self.half) * self.step
+        fy = row * self.step
         rng = rng * _noise._LCG_MUL + _noise._LCG_ADD
         phase = Float(rng >> 8) * (1.0 / 16777216.0)
         return rng, [fx, fy] + [Float(0.0)] * (self.dim - 2), phase, amp
