@@ -334,7 +334,8 @@ def cmd_analyze(args: argparse.Namespace) -> int | None:
         write_report(result, args.report)
     result.descriptor.save(out, indent=args.indent)
     d = result.descriptor
-    per = ", ".join(f"{len(c.noises)} noises + {len(c.cosines)} cosines" for c in d.channels)
+    per = ", ".join(f"{len(c.noises)} noises + {len(c.cosines)} cosines"
+                    + ("" if c.spectrum is None else " + 1 sampled noise") for c in d.channels)
     print(f"wrote {out}: {d.n_channels} channel(s): {per}; {seconds:.2f}s")
     w, h = image_header(args.example)[:2]
     if max(w, h) > WORKING_SIDE:
