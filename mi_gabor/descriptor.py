@@ -262,7 +262,8 @@ class Descriptor:
 
         Returns a dict with ``noises``, ``cosines``, ``histogram``, ``color``, ``spectra``
         (sampled-frequency noises: per table bin a 32-bit alias word and a float32
-        amplitude, plus weight, bandwidth, count and seed) and ``total``.
+        amplitude, 32 representative carriers and masses for filtering, weight,
+        bandwidth, count and seed) and ``total``.
         """
         from .spectral_table import half_plane_shape
 
@@ -275,7 +276,7 @@ class Descriptor:
             "cosines": self.n_cosines() * per_cos,
             "histogram": self.n_channels * per_hist,
             "color": (3 + 3 * self.n_channels) * 4,
-            "spectra": sum(8 * math.prod(half_plane_shape(c.spectrum.side)) + 16
+            "spectra": sum(8 * math.prod(half_plane_shape(c.spectrum.side)) + 400
                            for c in self.channels if c.spectrum is not None),
         }
         out["total"] = sum(out.values())

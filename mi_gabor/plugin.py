@@ -72,8 +72,8 @@ Procedural Gabor-noise texture (:monosp:`gabor_noise`)
      integrator ``path_footprint`` of this package (``path`` that keeps camera-ray
      differentials; same estimator and, unfiltered, the same image). Where no footprint
      is known (other integrators, deeper bounces, scalar variants) the texture is
-     evaluated unfiltered, exactly as with ``none``. A descriptor with sampled-spectrum
-     channels (``analyze --method sampled``) needs ``none``: ``gabor`` is refused.
+     evaluated unfiltered, exactly as with ``none``. Sampled-spectrum channels
+     (``analyze --method sampled``) filter each impulse's kernel with its own carrier.
  * - filter_width
    - |float|
    - Standard deviation of the Gaussian footprint per ray-differential step (a pixel
@@ -132,9 +132,6 @@ def _read_props(props: Any) -> dict[str, Any]:
     filt = props.get("filter", "gabor")
     if filt not in FILTERS:
         raise _fail("filter", f"must be one of {', '.join(FILTERS)}, got '{filt}'.")
-    if filt == "gabor" and any(c.spectrum is not None for c in descriptor.channels):
-        raise _fail("filter", f"is 'gabor' but {filename} has sampled-spectrum channels, "
-                    "which cannot be filtered by the pixel footprint yet; set it to 'none'.")
     filter_width = props.get("filter_width", PIXEL_STD)
     numeric = isinstance(filter_width, (int, float)) and not isinstance(filter_width, bool)
     if not numeric or not (math.isfinite(filter_width) and filter_width > 0):

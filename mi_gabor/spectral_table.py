@@ -20,6 +20,7 @@ coin, one gather of a 32-bit word (the coin's threshold and the alias).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -237,11 +238,81 @@ def unit_variance_scale(bandwidth: Any, impulses_per_cell: Any, dim: int) -> Any
     return dr.rsqrt(density * 0.5 * (2.0 * a2) ** (-0.5 * dim))
 
 
-def pack(t: SpectralTable, m: Any) -> tuple[Any, Any]:
-    """The table's alias words (UInt32) and bin amplitudes (Float), opaque arrays of the
-    Dr.Jit module ``m``."""
+def pack(t: SpectralTable, m: Any) -> tuple[Any, Any, tuple[Any, Any, Any]]:
+    """The table's alias words (UInt32), bin amplitudes (Float) and
+    :func:`representatives` (three Floats), opaque arrays of the Dr.Jit module ``m``."""
     q, amp = t.sampling()
     words = m.UInt32(alias_words(q))
     amps = m.Float(amp.astype(np.float32).ravel().tolist())
-    dr.make_opaque(words, amps)
-    return words, amps
+    reps = tuple(m.Float(np.asarray(v, np.float32).tolist()) for v in representatives(t))
+    dr.make_opaque(words, amps, *reps)
+    return words, amps, reps
+
+
+#: Blocks of the half plane (rows, columns) whose mass-weighted mean carriers stand for
+#: the table in the kept-variance estimate of a filtered lookup.
+REPRESENTATIVE_BLOCKS = (4, 8)
+
+
+def representatives(t: SpectralTable) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The table summarised by the mass and mean carrier of each block of
+    :data:`REPRESENTATIVE_BLOCKS`: ``(fx, fy, mass)``, cycles per pixel, mass summing
+    to 1 (empty blocks have mass 0)."""
+    p = t.probabilities()
+    fx, fy = half_plane_frequencies(t.side)
+    rb, cb = REPRESENTATIVE_BLOCKS
+    rows = np.array_split(np.arange(p.shape[0]), rb)
+    cols = np.array_split(np.arange(p.shape[1]), cb)
+    out = []
+    for r in rows:
+        for c in cols:
+            block = np.ix_(r, c)
+            m = p[block].sum()
+            if m > 0:
+                out.append(((p[block] * fx[block]).sum() / m, (p[block] * fy[block]).sum() / m, m))
+            else:
+                out.append((0.0, 0.0, 0.0))
+    a = np.asarray(out)
+    return a[:, 0], a[:, 1], a[:, 2]
+
+
+class FilteredSampler:
+    """:class:`TableSampler` draws for a kernel filtered by a Gaussian footprint
+    (:func:`mi_gabor.filtering.filtered_kernel` per impulse): the carrier ``F`` becomes
+    ``mu = c0 C1^-1 F`` and the amplitude is multiplied by ``exp(-(e_F - e_mu) / 2)``,
+    ``e_F = 2 pi |F|^2 / a^2``, ``e_mu = 4 pi^2 c0 F . mu``; the phase is kept.
+
+    Parameters
+    ----------
+    base : TableSampler
+    inverse : list of Float
+        ``C1^-1`` (upper triangle, ``fdim`` = 2 or 3 spatial axes).
+    bandwidth : Float or float
+        ``a`` of the unfiltered kernel.
+    fdim : int
+        Spatial axes of the footprint; carriers keep their other components (0).
+    """
+
+    def __init__(self, base: TableSampler, inverse: list[Any], bandwidth: Any, fdim: int):
+        from .filtering import sym_index
+
+        self.base, self.fdim = base, fdim
+        self.c0 = 1.0 / (2.0 * math.pi * bandwidth * bandwidth)
+        self.rows = [[inverse[sym_index(i, j, fdim)] * self.c0 for j in range(fdim)]
+                     for i in range(fdim)]
+        self.e_scale = 2.0 * math.pi / (bandwidth * bandwidth)
+
+    def __call__(self, rng: Any) -> tuple[Any, list[Any], Any, Any]:
+        rng, F, phase, amp = self.base(rng)
+        mu = [F[0] * row[0] + F[1] * row[1] for row in self.rows]  # F has no 3rd component
+        f2 = F[0] * F[0] + F[1] * F[1]
+        f_mu = F[0] * mu[0] + F[1] * mu[1]
+        # e_F - e_mu >= 0; 4 pi^2 c0 = 2 pi / a^2
+        e = self.e_scale * (f2 - f_mu)
+        return rng, mu + F[self.fdim:], phase, amp * dr.exp(-0.5 * e)
+
+    def kept(self, fx: Any, fy: Any) -> Any:
+        """``exp(e_mu - e_F)`` at the carrier ``(fx, fy)``: with ``sqrt(|C0| / |C1|)``,
+        the fraction of a random-phase kernel's variance the footprint keeps."""
+        mu = [fx * row[0] + fy * row[1] for row in self.rows[:2]]
+        return dr.exp(-self.e_scale * (fx * fx + fy * fy - fx * mu[0] - fy * mu[1]))

@@ -302,6 +302,9 @@ class ProceduralTexture:
                 total = self._unfiltered_noises(arr, X, active, total)
             if arr.table is not None:
                 total = self._sampled_noise(arr, X, footprint, active, total, grad, grads)
+                if footprint is not None:
+                    total, removed_sampled = total
+                    removed_var = removed_var + removed_sampled
             for k in range(0 if plain else arr.n_noises):
                 nz = _NoiseAt(arr, UInt32(k), Float, self.depth_axis)
                 w, a, seed, ca, sa = nz.weight, nz.bandwidth, nz.seed, nz.cos_a, nz.sin_a
@@ -402,20 +405,42 @@ class ProceduralTexture:
     def _sampled_noise(self, arr: _ChannelArrays, X: Sequence[Any], footprint: Any,
                        active: Any, total: Any, grad: list[Any], grads: Any) -> Any:
         """``total + w G(X)`` for the channel's sampled-frequency noise (its impulses draw
-        their carriers from the table); with ``grads``, its derivative goes into ``grad``."""
+        their carriers from the table); with ``grads``, its derivative goes into ``grad``.
+        With a footprint, ``(total, removed variance)``: every impulse's kernel is the
+        filtered one (:class:`~mi_gabor.spectral_table.FilteredSampler`, on the same
+        impulses), and the variance kept is the table's mean of the per-carrier fraction
+        over its :func:`~mi_gabor.spectral_table.representatives`."""
         t = arr.table
-        if footprint is not None:
-            raise MiGaborError(
-                f"descriptor {self.descriptor.example.name!r}: a sampled-spectrum channel "
-                "cannot be filtered by the pixel footprint yet; evaluate it with "
-                "filter 'none'.")
         Float = type(X[0])
+        UInt32 = dr.uint32_array_t(Float)
         dim = len(X)
-        sampler = _spectral_table.TableSampler(*arr.table_words, t.side, Float, dim)
+        words, amps, reps = arr.table_words
+        sampler = _spectral_table.TableSampler(words, amps, t.side, Float, dim)
         norm = dr.opaque(Float, t.weight * _spectral_table.unit_variance_scale(
             t.bandwidth, t.impulses_per_cell, dim))
-        seed = dr.opaque(dr.uint32_array_t(Float), arr.table_seed)
+        seed = dr.opaque(UInt32, arr.table_seed)
         a = dr.opaque(Float, t.bandwidth)
+        if footprint is not None:
+            fdim = min(dim, 3)
+            sigma = _filtering.covariance([f[:fdim] for f in footprint], fdim)
+            q, _, amp, kept = _filtering.filtered_kernel(a, None, sigma, fdim)
+            filtered = _spectral_table.FilteredSampler(sampler, [2.0 * x for x in q], a, fdim)
+            if dim == 4:  # time is not filtered: the unfiltered envelope along it
+                q = [*q[:3], Float(0.0), *q[3:5], Float(0.0), *q[5:], Float(0.0)]
+                q.append(math.pi * a * a)
+            share = Float(0.0)
+            for i in range(dr.width(reps[2])):
+                idx = UInt32(i)
+                share = dr.fma(dr.gather(Float, reps[2], idx),
+                               filtered.kept(dr.gather(Float, reps[0], idx),
+                                             dr.gather(Float, reps[1], idx)), share)
+            kept = kept * share * _filtering.truncation_kept(_filtering.sym_det(q, dim), a, dim)
+            g = _noise.gabor_noise(list(X), a, None, t.impulses_per_cell, seed, active,
+                                   envelope=q, sampler=filtered)
+            # A select, not a product: a footprint too large for float32 gives inf * 0.
+            total = dr.fma(dr.select(active, norm * amp, 0.0), g, total)
+            w2 = t.weight * t.weight
+            return total, w2 * (1.0 - dr.select(active, dr.minimum(kept, 1.0), 0.0))
         out = _noise.gabor_noise(list(X), a, None, t.impulses_per_cell, seed, active,
                                  gradient=grads is not None, sampler=sampler)
         if grads is None:

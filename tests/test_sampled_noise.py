@@ -201,9 +201,54 @@ def test_version_2_file_may_not_hold_a_table():
         Descriptor.from_dict(data, "old.json")
 
 
-def test_footprint_filtering_is_refused_in_one_sentence():
-    with pytest.raises(MiGaborError, match="sampled-spectrum channel cannot be filtered"):
-        synthesize(_descriptor(_table({(5, 2): 1.0})), 32, 32, zoom=0.25, filter="gabor")
+def test_tiny_footprint_gives_the_point_value():
+    import drjit.llvm.ad as m
+
+    tex = ProceduralTexture(_descriptor(_table({(5, 2): 0.5, (-3, 4): 0.5})))
+    rng = np.random.default_rng(4)
+    X = [m.Float(rng.uniform(0, 300, 500)), m.Float(rng.uniform(0, 300, 500))]
+    tiny = [[m.Float(1e-4), m.Float(0.0)], [m.Float(0.0), m.Float(1e-4)]]
+    point = np.asarray(tex.noise_sum(X)[0])
+    filt = np.asarray(tex.noise_sum(X, tiny)[0])
+    assert np.max(np.abs(filt - point)) < 1e-4 * max(1.0, np.max(np.abs(point)))
+
+
+@pytest.mark.parametrize("k, sd", [((6, 3), 1.0), ((2, 1), 2.0)])
+def test_filtered_variance_matches_the_spectrum_through_the_footprint(k, sd):
+    # One bin F0 blurred by the kernel (std s_k = a / (2 sqrt(pi))), seen through an
+    # isotropic Gaussian footprint of std sd: Var = int S(f) exp(-4 pi^2 sd^2 |f|^2) df
+    # = exp(-4 pi^2 sd^2 |F0|^2 / (1 + 8 pi^2 sd^2 s_k^2)) / (1 + 8 pi^2 sd^2 s_k^2).
+    t = _table({k: 1.0})
+    f0 = np.hypot(*k) / SIDE
+    sk2 = t.bandwidth**2 / (4 * np.pi)
+    g = 1.0 + 8 * np.pi**2 * sd**2 * sk2
+    expected = np.exp(-4 * np.pi**2 * sd**2 * f0**2 / g) / g
+    import drjit.llvm.ad as m
+
+    tex = ProceduralTexture(_descriptor(t))
+    n = 256
+    idx = np.arange(n * n)
+    X = [m.Float(idx % n + 0.5), m.Float(idx // n + 0.5)]
+    foot = [[m.Float(sd), m.Float(0.0)], [m.Float(0.0), m.Float(sd)]]
+    v = np.asarray(tex.noise_sum(X, foot)[0])
+    _, removed, _ = tex.filtered_noise_sum(X, foot)
+    assert v.var() == pytest.approx(expected, rel=0.12)
+    # What the footprint removed, as the prefiltered H sees it
+    assert float(np.asarray(removed[0])[0]) ** 2 == pytest.approx(1.0 - expected, abs=0.03)
+
+
+def test_plugin_filters_a_sampled_descriptor(tmp_path):
+    import mitsuba as mi
+
+    import mi_gabor
+
+    path = tmp_path / "s.json"
+    _descriptor(_table({(5, 2): 1.0})).save(path)
+    mi.set_variant("llvm_ad_rgb")
+    mi_gabor.register()
+    for filt in ("gabor", "none"):
+        tex = mi.load_dict({"type": "gabor_noise", "filename": str(path), "filter": filt})
+        assert f"filter = {filt}" in str(tex)
 
 
 def test_sampled_analysis_recovers_the_spectrum():
@@ -231,27 +276,3 @@ def test_sampled_analysis_recovers_the_spectrum():
     # family it is: 0.11); the kernel's blur of one bin widens the narrow blob's flanks.
     assert log_spectrum_distance(example, out) < 0.4
     assert out.std() == pytest.approx(example.std(), rel=0.15)
-
-
-def test_plugin_and_synth_refuse_footprint_filtering_in_one_sentence(tmp_path):
-    import mitsuba as mi
-
-    from mi_gabor.app.cli import main
-
-    path = tmp_path / "s.json"
-    _descriptor(_table({(5, 2): 1.0})).save(path)
-    mi.set_variant("llvm_ad_rgb")
-    import mi_gabor
-
-    mi_gabor.register()
-    with pytest.raises(Exception, match="sampled-spectrum channels, which cannot be filtered"):
-        mi.load_dict({"type": "gabor_noise", "filename": str(path)})
-    tex = mi.load_dict({"type": "gabor_noise", "filename": str(path), "filter": "none"})
-    assert tex is not None
-    out = tmp_path / "o.png"
-    assert main(["synth", str(path), "-o", str(out), "--size", "16", "16",
-                 "--zoom", "0.5"]) != 0
-    assert not out.exists()
-    assert main(["synth", str(path), "-o", str(out), "--size", "16", "16", "--zoom", "0.5",
-                 "--filter", "none"]) == 0
-    assert out.exists()

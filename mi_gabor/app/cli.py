@@ -134,9 +134,6 @@ def cmd_synth(args: argparse.Namespace) -> None:
     check(need + 2**28, f"synthesizing {w}x{h} pixels" + ("" if stream else
                                                            f" as {out.suffix} (.png streams)"))
     d = Descriptor.load(args.descriptor)
-    if args.filter == "gabor" and args.zoom < 1 and any(c.spectrum for c in d.channels):
-        raise MiGaborError(f"{args.descriptor}: its sampled-spectrum channels cannot be "
-                           "filtered by the pixel footprint yet; use --filter none.")
     ensure_variant(args.variant)
     bar = ProgressBar("synth")
     kwargs = dict(offset=tuple(args.offset), zoom=args.zoom, seed=args.seed,
