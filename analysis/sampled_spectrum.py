@@ -179,7 +179,8 @@ def sampled_channels(
             for cw in cosines:
                 rest -= cw.amplitude * np.cos(2 * np.pi * (cw.frequency[0] * xx
                                                            + cw.frequency[1] * yy) + cw.phase)
-            table = fit_table(rest, side, exponent=EXPONENT)
+            table = fit_table(rest, side, blur_bins=BLUR_BINS, impulses_per_cell=IMPULSES,
+                              iterations=ITERATIONS, exponent=EXPONENT)
         clock.end(1.0 / n)
         analyses.append(ChannelAnalysis(spec, spec.power, zeros, np.zeros(0),
                                         zeros.astype(int), [], [], [], list(cosines),
