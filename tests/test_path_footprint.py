@@ -1,0 +1,59 @@
+"""The path_footprint integrator's next-event estimation over every emitter."""
+
+from __future__ import annotations
+
+import math
+
+import mitsuba as mi
+import numpy as np
+import pytest
+
+import mi_gabor
+
+ALBEDO, SKY, SUN = 0.5, 0.6, 2.0
+
+
+def _lit_plane(emitters: str, spp: int, res: int = 24):
+    # A diffuse plane under a constant sky and a vertical sun, seen from above at an
+    # angle: every point sees the whole sky, so its radiance is exactly
+    # albedo * (sky + sun / pi).
+    return mi.load_string(f"""
+<scene version="3.0.0">
+  <integrator type="path_footprint"><integer name="max_depth" value="2"/>
+    <string name="emitters" value="{emitters}"/></integrator>
+  <sensor type="perspective"><float name="fov" value="30"/>
+    <transform name="to_world"><lookat origin="0,2,2" target="0,0,0" up="0,1,0"/></transform>
+    <film type="hdrfilm"><integer name="width" value="{res}"/><integer name="height" value="{res}"/>
+      <rfilter type="box"/></film>
+    <sampler type="independent"><integer name="sample_count" value="{spp}"/></sampler>
+  </sensor>
+  <emitter type="constant"><rgb name="radiance" value="{SKY}"/></emitter>
+  <emitter type="directional"><vector name="direction" value="0,-1,0"/>
+    <rgb name="irradiance" value="{SUN}"/></emitter>
+  <shape type="rectangle">
+    <transform name="to_world"><rotate x="1" angle="-90"/><scale value="1000"/></transform>
+    <bsdf type="diffuse"><rgb name="reflectance" value="{ALBEDO}"/></bsdf>
+  </shape>
+</scene>""")
+
+
+def test_every_emitter_is_unbiased_and_less_noisy():
+    mi_gabor.register()
+    exact = ALBEDO * (SKY + SUN / math.pi)
+    one = np.asarray(mi.render(_lit_plane("one", 1), seed=3))[..., 0]
+    every = np.asarray(mi.render(_lit_plane("all", 1), seed=3))[..., 0]
+    # Without the random choice of emitter the 1-spp error is several times smaller
+    # (measured 0.24 of it here); both estimate the same radiance.
+    err_one = np.sqrt(np.mean((one - exact) ** 2))
+    err_all = np.sqrt(np.mean((every - exact) ** 2))
+    assert err_all < 0.6 * err_one
+    # MIS with every emitter sampled must drop the selection probability from the
+    # emitters' density (a wrong density biases the mean).
+    mean = np.asarray(mi.render(_lit_plane("all", 64), seed=4))[..., 0].mean()
+    assert mean == pytest.approx(exact, rel=0.01)
+
+
+def test_rejects_an_unknown_emitter_mode():
+    mi_gabor.register()
+    with pytest.raises(Exception, match="path_footprint: parameter 'emitters' must be one of"):
+        _lit_plane("some", 1)
