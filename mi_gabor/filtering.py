@@ -150,8 +150,13 @@ def filtered_kernel(
     # mu^T C1 mu = c0 F . mu;  4 pi^2 F^T C0 F = 2 pi |F|^2 / a^2
     e_f = 2.0 * math.pi * f2 / (bandwidth * bandwidth)
     e_mu = 4.0 * math.pi**2 * c0 * f_mu
-    amp = dr.sqrt(ratio) * dr.exp(-0.5 * (e_f - e_mu))
-    kept = dr.sqrt(ratio) * (dr.exp(e_mu - e_f) + dr.exp(-e_f)) / (1.0 + dr.exp(-e_f))
+    # One exponential for both: exp(e_mu - e_f) is half^2 (per lookup and noise, these
+    # transcendentals are most of the filtering's own cost besides the impulse loop).
+    half = dr.exp(-0.5 * (e_f - e_mu))
+    root = dr.sqrt(ratio)
+    overlap = dr.exp(-e_f)
+    amp = root * half
+    kept = root * dr.fma(half, half, overlap) / (1.0 + overlap)
     return envelope, mu, amp, kept
 
 
@@ -163,14 +168,23 @@ def truncation_kept(envelope_det: Any, bandwidth: Any, dim: int) -> Any:
     the same determinant; a ball of radius ``r`` then holds the fraction
     ``P(chi^2_D <= 2 b r^2)`` of its integral.
     """
-    r = _noise.kernel_radius(bandwidth)
-    b = 2.0 * dr.power(envelope_det, 1.0 / dim)
-    b0 = 2.0 * math.pi * bandwidth * bandwidth
-    return _ball_fraction(b * r * r, dim) / _ball_fraction(b0 * r * r, dim)
+    r2 = -math.log(_noise.TRUNCATION) / math.pi / (bandwidth * bandwidth)
+    root = dr.sqrt(envelope_det) if dim == 2 else (
+        dr.cbrt(envelope_det) if dim == 3 else dr.sqrt(dr.sqrt(envelope_det)))
+    # Unfiltered, b0 r^2 = 2 pi a^2 r^2 = -2 ln(TRUNCATION) whatever a: a constant.
+    unfiltered = _ball_fraction(-2.0 * math.log(_noise.TRUNCATION), dim)
+    return _ball_fraction(2.0 * root * r2, dim) * (1.0 / unfiltered)
 
 
 def _ball_fraction(x: Any, dim: int) -> Any:
     # P(chi^2_D <= 2x): share of exp(-b |d|^2)'s integral inside |d|^2 < x / b.
+    if isinstance(x, float):
+        e = math.exp(-x)
+        if dim == 2:
+            return 1.0 - e
+        if dim == 3:
+            return math.erf(math.sqrt(x)) - 2.0 * math.sqrt(x / math.pi) * e
+        return 1.0 - (1.0 + x) * e
     e = dr.exp(-x)
     if dim == 2:
         return 1.0 - e

@@ -153,10 +153,13 @@ def test_filtering_bench_runs_on_a_tiny_image():
     from mi_gabor.app.bench_filtering import bench_scene
 
     mi_gabor.register()
-    r = bench_scene("plane", res=16, ref_spp=16, time_spp=2, repeats=1, sky=False)
+    r = bench_scene("plane", res=16, ref_spp=16, time_spp=2, repeats=1, sky=False,
+                    decompose=True)
     for key in ("far_rmse_filtered", "far_rmse_unfiltered", "far_mean_error",
                 "time_filtered_over_unfiltered", "noises_per_lookup_mean"):
         assert math.isfinite(r[key]) and r[key] >= 0
+    for part in ("texture_only", "emitters_all"):
+        assert all(math.isfinite(v) and v >= 0 for v in r[part].values())
     from mi_gabor.descriptor import Descriptor
 
     wood = Descriptor.load(mi_gabor.scenes.descriptor("wood"))  # the plane's texture
@@ -172,3 +175,19 @@ def test_load_scene_without_leaves_one_emitter_type_out():
     sun = load_scene_without(scenes.scene("plane"), "constant", d)
     assert len(full.emitters()) == 2 and len(sun.emitters()) == 1
     assert "Directional" in str(sun.emitters()[0])
+
+
+def test_exact_prefilter_floor_reconstructs_smooth_images():
+    from mi_gabor.app.bench_filtering import exact_prefilter_floor
+
+    # A constant stays itself (weights normalised, edges included).
+    flat = np.full((24, 24, 3), 0.3)
+    np.testing.assert_allclose(exact_prefilter_floor(flat), flat, rtol=1e-12)
+    # A ramp of slope 1 per pixel: the samples' positions are centred on each pixel's
+    # centre (an off-by-half-pixel bug gives a mean error of 0.5); bilinear
+    # interpolation between pixel centres is exact on it.
+    ramp = np.broadcast_to(np.arange(32.0)[None, :, None], (32, 32, 1)).copy()
+    err = exact_prefilter_floor(ramp, seed=1)[4:-4, 4:-4] - ramp[4:-4, 4:-4]
+    assert abs(err.mean()) < 0.02
+    # ... and the jitter is within the pixel: the error stays a fraction of a pixel.
+    assert err.std() < 0.35

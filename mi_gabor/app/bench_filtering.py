@@ -8,6 +8,14 @@ in linear RGB. Times are CPU-seconds (``time.process_time``, min of alternated r
 of 16-spp renders, filtered and unfiltered side by side in one process; the unfiltered
 render with ``path_footprint`` is timed too, to separate the integrator from the filter.
 It prints figures and asserts nothing.
+
+The error at 1 spp has three parts, measured apart on the scenes with sun and sky
+(``decompose``): the lighting's (the sun-only runs show how much the sky's adds), the
+texture's alone (``texture_only``: the primary hit's reflectance, no light, through the
+same footprint), and under the texture's the floor that Mitsuba's 1-spp reconstruction
+leaves even with an exact prefilter (``exact_prefilter_ratio``, see
+:func:`exact_prefilter_floor`). ``emitters_all`` is the same scene rendered by
+``path_footprint`` with next-event estimation over every emitter.
 """
 
 from __future__ import annotations
@@ -63,19 +71,107 @@ def _far_sensor(scene: Any, factor: float):
     })
 
 
-def _render(scene: Any, sensor: Any, spp: int, seed: int) -> np.ndarray:
+def _render(scene: Any, sensor: Any, spp: int, seed: int, integrator: Any = None) -> np.ndarray:
     import mitsuba as mi
 
-    return np.asarray(mi.render(scene, sensor=sensor, spp=spp, seed=seed), dtype=np.float64)
+    return np.asarray(mi.render(scene, sensor=sensor, spp=spp, seed=seed,
+                                integrator=integrator), dtype=np.float64)
 
 
-def _reference(scene: Any, sensor: Any, spp: int, passes_spp: int = 16) -> np.ndarray:
+def _reference(scene: Any, sensor: Any, spp: int, passes_spp: int = 16,
+               integrator: Any = None) -> np.ndarray:
     # Passes of a few spp keep memory bounded at 512^2 x 256 spp.
     n = max(1, spp // passes_spp)
     acc = 0.0
     for p in range(n):
-        acc = acc + _render(scene, sensor, passes_spp, seed=1000 + p)
+        acc = acc + _render(scene, sensor, passes_spp, seed=1000 + p, integrator=integrator)
     return acc / n
+
+
+#: The texture term alone: an integrator that returns the diffuse reflectance of the
+#: primary hit, seen through the same camera footprint as ``path_footprint``'s.
+ALBEDO_INTEGRATOR = "albedo_footprint"
+
+
+def _albedo_integrator() -> Any:
+    """An instance of :data:`ALBEDO_INTEGRATOR` (registered on first use): no light, no
+    bounce, so its 1-spp error is the texture's aliasing and reconstruction alone."""
+    import drjit as dr
+    import mitsuba as mi
+
+    class AlbedoFootprint(mi.SamplingIntegrator):
+        def __init__(self, props: Any) -> None:
+            mi.SamplingIntegrator.__init__(self, props)
+            props.get("max_depth", 1)  # the scenes' integrator block names it
+
+        def sample(self, scene, sampler, ray, medium=None, active=True):
+            si = scene.ray_intersect(mi.Ray3f(ray), ray_flags=mi.RayFlags.All,
+                                     coherent=True, active=active)
+            si.compute_uv_partials(ray)
+            valid = si.is_valid() & active
+            albedo = si.bsdf(ray).eval_diffuse_reflectance(si, valid)
+            return dr.select(valid, albedo, 0.0), valid, []
+
+        def aov_names(self) -> list[str]:
+            return []
+
+        def to_string(self) -> str:
+            return "AlbedoFootprint[]"
+
+    mi.register_integrator(ALBEDO_INTEGRATOR, lambda props: AlbedoFootprint(props))
+    return mi.load_dict({"type": ALBEDO_INTEGRATOR})
+
+
+def _gaussian_weight(x: np.ndarray, stddev: float = 0.5) -> np.ndarray:
+    # Mitsuba's ``gaussian`` reconstruction filter: radius 4 stddev, shifted to 0 there.
+    radius = 4.0 * stddev
+    return np.maximum(np.exp(-x * x / (2 * stddev**2)) - np.exp(-radius**2 / (2 * stddev**2)),
+                      0.0)
+
+
+def exact_prefilter_floor(reference: np.ndarray, seed: int = 0) -> np.ndarray:
+    """A 1-spp render whose every sample would carry the exact prefiltered value.
+
+    Each pixel gets one sample at a uniformly jittered position (Mitsuba's
+    ``independent`` sampler), whose value is ``reference`` (an image already filtered
+    by the pixel's Gaussian, what a footprint filter of the same width returns)
+    interpolated bilinearly there; samples are splatted with Mitsuba's ``gaussian``
+    filter (stddev 0.5 px, radius 2 px) and each pixel divided by its weights. Its error
+    against ``reference`` is what remains with perfect texture filtering: the jitter and
+    the second blur of Mitsuba's 1-spp reconstruction.
+
+    Parameters
+    ----------
+    reference : ndarray, shape (H, W, C)
+    """
+    rng = np.random.default_rng(seed)
+    h, w, _ = reference.shape
+    ys = np.arange(h)[:, None] + rng.random((h, w))
+    xs = np.arange(w)[None, :] + rng.random((h, w))
+    # Bilinear interpolation between pixel centres (at i + 0.5), edges clamped.
+    fy, fx = np.clip(ys - 0.5, 0, h - 1), np.clip(xs - 0.5, 0, w - 1)
+    y0, x0 = np.minimum(fy.astype(int), h - 2), np.minimum(fx.astype(int), w - 2)
+    ty, tx = (fy - y0)[..., None], (fx - x0)[..., None]
+    r = reference
+    vals = ((r[y0, x0] * (1 - tx) + r[y0, x0 + 1] * tx) * (1 - ty)
+            + (r[y0 + 1, x0] * (1 - tx) + r[y0 + 1, x0 + 1] * tx) * ty)
+    num = np.zeros_like(reference)
+    den = np.zeros((h, w, 1))
+    cy, cx = np.arange(h)[:, None] + 0.5, np.arange(w)[None, :] + 0.5
+    for dy in range(-2, 3):
+        for dx in range(-2, 3):
+            # The sample of pixel (i + dy, j + dx) lands on pixel (i, j) (no wrap-around).
+            sy = np.roll(ys, -dy, 0)
+            sx = np.roll(xs, -dx, 1)
+            sv = np.roll(np.roll(vals, -dy, 0), -dx, 1)
+            wgt = _gaussian_weight(sy - cy) * _gaussian_weight(sx - cx)
+            if dy:
+                wgt[(slice(-dy, None) if dy > 0 else slice(None, -dy))] = 0.0
+            if dx:
+                wgt[:, (slice(-dx, None) if dx > 0 else slice(None, -dx))] = 0.0
+            num += wgt[..., None] * sv
+            den += wgt[..., None]
+    return num / np.maximum(den, 1e-30)
 
 
 def _geometry(scene: Any, sensor: Any) -> tuple[np.ndarray, np.ndarray]:
@@ -125,8 +221,11 @@ def _textures(scene: Any) -> list[Any]:
 
 
 def bench_scene(name: str, res: int = 512, ref_spp: int = 256, time_spp: int = 16,
-                repeats: int = 3, afar: float = 1.0, sky: bool = True) -> dict[str, float]:
-    """Figures of one bundled scene (see the module docstring)."""
+                repeats: int = 3, afar: float = 1.0, sky: bool = True,
+                decompose: bool = False) -> dict[str, Any]:
+    """Figures of one bundled scene (see the module docstring); ``decompose`` adds the
+    texture term alone (``texture_only``) and next-event estimation over every emitter
+    (``emitters_all``)."""
     unf = _load(name, res, "path", "none", sky)
     fil = _load(name, res, "path_footprint", "gabor", sky)
     sensor = unf.sensors()[0] if afar == 1.0 else _far_sensor(unf, afar)
@@ -141,8 +240,11 @@ def bench_scene(name: str, res: int = 512, ref_spp: int = 256, time_spp: int = 1
     img_u = _render(unf, sensor, 1, seed=7)
     img_f = _render(fil, sensor, 1, seed=7)
 
+    def rmse_to(img, reference):
+        return float(np.sqrt(np.mean((img[far] - reference[far]) ** 2)))
+
     def rmse(img):
-        return float(np.sqrt(np.mean((img[far] - ref[far]) ** 2)))
+        return rmse_to(img, ref)
 
     # Warm the kernels up, then time 16-spp renders alternately (CPU-seconds, min).
     fnone = _load(name, res, "path_footprint", "none", sky)
@@ -165,7 +267,34 @@ def bench_scene(name: str, res: int = 512, ref_spp: int = 256, time_spp: int = 1
     per_lookup_1 = float(np.mean([_lookup_noises(fil, sensor, 1, t) for t in texs]))
     total = float(np.mean([sum(len(c.noises) for c in t.tex.descriptor.channels)
                            for t in texs]))
-    return {
+    extra: dict[str, Any] = {}
+    if decompose:
+        import mitsuba as mi
+
+        # The texture term alone (no light, no bounce): its reference, its 1-spp
+        # renders, and what an exact prefilter would leave under Mitsuba's 1-spp jitter
+        # and Gaussian splatting (exact_prefilter_floor).
+        alb = _albedo_integrator()
+        ref_a = _reference(unf, sensor, ref_spp, integrator=alb)
+        a_u = _render(unf, sensor, 1, seed=7, integrator=alb)
+        a_f = _render(fil, sensor, 1, seed=7, integrator=alb)
+        floor = exact_prefilter_floor(ref_a, seed=7)
+        extra["texture_only"] = {
+            "far_rmse_filtered": rmse_to(a_f, ref_a),
+            "far_rmse_unfiltered": rmse_to(a_u, ref_a),
+            "far_rmse_ratio": rmse_to(a_f, ref_a) / rmse_to(a_u, ref_a),
+            "far_rmse_exact_prefilter": rmse_to(floor, ref_a),
+            "exact_prefilter_ratio": rmse_to(floor, ref_a) / rmse_to(a_u, ref_a),
+        }
+        every = mi.load_dict({"type": "path_footprint", "max_depth": 3, "emitters": "all"})
+        e_u = _render(unf, sensor, 1, seed=7, integrator=every)
+        e_f = _render(fil, sensor, 1, seed=7, integrator=every)
+        extra["emitters_all"] = {
+            "far_rmse_filtered": rmse(e_f),
+            "far_rmse_unfiltered": rmse(e_u),
+            "far_rmse_ratio": rmse(e_f) / rmse(e_u),
+        }
+    return extra | {
         "far_rmse_filtered": rmse(img_f),
         "far_rmse_unfiltered": rmse(img_u),
         "far_rmse_ratio": rmse(img_f) / rmse(img_u),
@@ -188,12 +317,13 @@ def run_bench_filtering(as_json: bool = False, res: int = 512, ref_spp: int = 25
     from ..variant import ensure_variant
 
     ensure_variant()
-    out: dict[str, Any] = bench_scene("plane", res, ref_spp, repeats=repeats)
+    out: dict[str, Any] = bench_scene("plane", res, ref_spp, repeats=repeats, decompose=True)
     out["config"] = {"res": res, "ref_spp": ref_spp, "time_spp": 16, "repeats": repeats,
                      "solid_afar": SOLID_AFAR}
     # The same without the sky emitter: what remains at 1 spp is the texture's aliasing.
     out["sun_only"] = bench_scene("plane", res, ref_spp, repeats=1, sky=False)
-    out["solid"] = bench_scene("solid", res, ref_spp, repeats=repeats, afar=SOLID_AFAR)
+    out["solid"] = bench_scene("solid", res, ref_spp, repeats=repeats, afar=SOLID_AFAR,
+                               decompose=True)
     out["solid_sun_only"] = bench_scene("solid", res, ref_spp, repeats=1, afar=SOLID_AFAR,
                                         sky=False)
     if as_json:
