@@ -54,6 +54,10 @@ FADE_END = 0.02
 #: ``[0, PREFILTER_STD_RANGE * (hi - lo)]`` of the histogram's input range.
 PREFILTER_STDS = 64
 PREFILTER_STD_RANGE = 0.5
+#: With a truncation radius beyond the unfiltered one, a filtered kernel is truncated
+#: where the share of its squared integral beyond the radius falls to this (along its
+#: widest axis).
+REACH_TAIL = 0.01
 
 
 def sym_index(i: int, j: int, dim: int) -> int:
@@ -160,9 +164,43 @@ def filtered_kernel(
     return envelope, mu, amp, kept
 
 
-def truncation_kept(envelope_det: Any, bandwidth: Any, dim: int) -> Any:
-    """Fraction of a filtered kernel's squared integral that the unfiltered truncation
-    radius keeps, relative to the unfiltered kernel's (1 without footprint).
+def reach(sigma: list[Any], bandwidth: Any, dim: int, max_radius: float) -> Any:
+    """Truncation radius of a filtered kernel, in sub-cells of :func:`noise.gabor_noise`
+    (UInt32, from ``k = SUBDIVISION[dim]``, the unfiltered radius ``r``, to
+    ``floor(k max_radius)``).
+
+    The filtered envelope ``exp(-d^T Q d)`` has covariance ``C1 = C0 + Sigma``; along
+    its widest axis its standard deviation is ``s1 = sqrt(c0 + lambda_max(Sigma))``
+    against ``s0 = sqrt(c0)`` unfiltered. Its squared envelope leaves the share
+    ``exp(-R^2 / s1^2)`` beyond ``R``, so ``R = s1 sqrt(ln(1 / REACH_TAIL))``; the
+    unfiltered radius is ``r = s0 sqrt(-2 ln TRUNCATION)``.
+
+    Parameters
+    ----------
+    sigma : list of Float
+        Footprint covariance in noise space (upper triangle), ``dim`` 2 or 3.
+    """
+    UInt32 = dr.uint32_array_t(type(bandwidth))
+    c0 = 1.0 / (2.0 * math.pi * bandwidth * bandwidth)
+    if dim == 2:
+        a, b, d = sigma
+        lam = 0.5 * (a + d) + dr.sqrt(dr.fma(0.25 * (a - d), a - d, b * b))
+    else:  # the trace bounds the largest eigenvalue
+        lam = sigma[0] + sigma[3] + sigma[5]
+    k = _noise.SUBDIVISION[dim]
+    per_s = k * math.sqrt(math.log(1.0 / REACH_TAIL) / (-2.0 * math.log(_noise.TRUNCATION)))
+    sub = dr.ceil(per_s * dr.sqrt(1.0 + lam / c0) - 1e-4)
+    # Non-finite footprints (dropped lanes) clip to the largest reach.
+    top = float(int(k * max_radius))
+    sub = dr.select(dr.isfinite(sub), sub, top)
+    return UInt32(dr.clip(sub, float(k), top))
+
+
+def truncation_kept(envelope_det: Any, bandwidth: Any, dim: int,
+                    radius_scale: Any = 1.0) -> Any:
+    """Fraction of a filtered kernel's squared integral that its truncation radius
+    (``radius_scale`` times the unfiltered one) keeps, relative to the unfiltered
+    kernel's (1 without footprint).
 
     The squared envelope ``exp(-2 d^T Q d)`` is approximated by the isotropic one with
     the same determinant; a ball of radius ``r`` then holds the fraction
@@ -173,7 +211,8 @@ def truncation_kept(envelope_det: Any, bandwidth: Any, dim: int) -> Any:
         dr.cbrt(envelope_det) if dim == 3 else dr.sqrt(dr.sqrt(envelope_det)))
     # Unfiltered, b0 r^2 = 2 pi a^2 r^2 = -2 ln(TRUNCATION) whatever a: a constant.
     unfiltered = _ball_fraction(-2.0 * math.log(_noise.TRUNCATION), dim)
-    return _ball_fraction(2.0 * root * r2, dim) * (1.0 / unfiltered)
+    return _ball_fraction(2.0 * root * r2 * radius_scale * radius_scale, dim) * (
+        1.0 / unfiltered)
 
 
 def _ball_fraction(x: Any, dim: int) -> Any:

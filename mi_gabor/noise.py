@@ -124,6 +124,7 @@ def gabor_noise(
     envelope: Sequence[Any] | None = None,
     gradient: bool = False,
     sampler: Any = None,
+    radius_cells: Any = None,
 ) -> Any:
     """One Gabor noise in D = len(y) dimensions, not normalised.
 
@@ -153,6 +154,14 @@ def gabor_noise(
         Impulses, cells and the truncation radius (``kernel_radius(bandwidth)``) stay
         those of the unfiltered noise, so both are the same realisation. ``None``: the
         isotropic envelope, bit for bit as without it.
+    radius_cells : UInt32, optional
+        With ``envelope`` only: per lane, the truncation radius in sub-cells (side
+        ``r / k``, ``k = SUBDIVISION[D]``), at least ``k`` (the unfiltered radius ``r``).
+        A filtered envelope is wider than the kernel; cut at ``r`` it loses the impulses
+        beyond, and the filtered value is then not the footprint's average. Sub-cells
+        beyond the usual ``(2k + 1)^D`` block are visited by a second loop that lanes of
+        reach ``k`` skip, so they cost nothing there; the impulses are the same, so the
+        value is that of the same realisation, truncated farther. ``None``: ``r``.
     gradient : bool
         Also return the exact derivative with respect to ``y``, accumulated in the same
         loops from the same impulses (the kernel's closed-form derivative); with the
@@ -195,6 +204,11 @@ def gabor_noise(
     # exp(-pi a^2 |d|^2) = 2^(exp2_scale |d_sub|^2), since pi a^2 r^2 = ln(1 / TRUNCATION).
     exp2_scale = -math.log2(1.0 / TRUNCATION) / (k * k)
     limit2 = float(k * k)
+    if radius_cells is not None:
+        if envelope is None:
+            raise ValueError("gabor_noise: radius_cells is for a filtered envelope only")
+        radius_cells = dr.maximum(UInt32(radius_cells), k)
+        limit2 = Float(radius_cells * radius_cells)
     # Carrier in cycles per sub-cell side.
     f_sub = None if carrier is None else [f * side for f in carrier]
     quad = None
@@ -343,8 +357,51 @@ def gabor_noise(
         labels=("row", "acc"),
         max_iterations=-1,
     )
+    if radius_cells is not None:
+        acc = _ring(seed, cell_u, frac1, k, radius_cells, active, acc, sub_cell, Float,
+                    UInt32, Int32)
     if gradient:  # per sub-cell side -> per noise-space unit
         return acc[0], [g * inv_side for g in acc[1:]]
+    return acc
+
+
+def _ring(seed, cell_u, frac1, k, reach, active, acc, sub_cell, Float, UInt32, Int32):
+    """The sub-cells at offsets in ``[-reach, reach]^D`` outside ``[-k, k]^D`` (what the
+    row loop of :func:`gabor_noise` covers), one per iteration of a symbolic loop, with
+    the row loop's hashes (the same impulses). Lanes of reach ``k`` do not enter it."""
+    dim = len(cell_u)
+    K = Int32(reach)
+
+    def cond(o, acc):
+        return (o[-1] <= K) & (K > k) & active
+
+    def body(o, acc):
+        h = UInt32(seed)
+        rel = [frac1[0] - Float(o[0])]
+        for ax in range(1, dim):
+            h = hash_u32(h ^ (cell_u[ax] + UInt32(o[ax])))
+            rel.append(frac1[ax] - Float(o[ax]))
+        acc = sub_cell(_mix_u32(h ^ (cell_u[0] + UInt32(o[0]))), rel, acc)
+        # Next offset (x fastest), jumping over the block the row loop covered.
+        o = list(o)
+        carry = None
+        for ax in range(dim):
+            step = (o[ax] + 1) if ax == 0 else dr.select(carry, o[ax] + 1, o[ax])
+            carry = step > K if ax == 0 else carry & (step > K)
+            o[ax] = dr.select(carry, -K, step) if ax < dim - 1 else step
+        inner = o[0] == -k
+        for ax in range(1, dim):
+            inner &= dr.abs(o[ax]) <= k
+        o[0] = dr.select(inner, Int32(k + 1), o[0])
+        return tuple(o), acc
+
+    _, acc = dr.while_loop(
+        state=(tuple(-K for _ in range(dim)), acc),
+        cond=cond,
+        body=body,
+        labels=("offset", "acc"),
+        max_iterations=-1,
+    )
     return acc
 
 

@@ -79,6 +79,15 @@ Procedural Gabor-noise texture (:monosp:`gabor_noise`)
    - Standard deviation of the Gaussian footprint per ray-differential step (a pixel
      at 1 spp; Mitsuba scales differentials by 1/sqrt(spp)). Default: 0.5, that of the
      default ``gaussian`` reconstruction filter.
+ * - filter_radius
+   - |float|
+   - Largest truncation radius of a filtered kernel, in unfiltered kernel radii (>= 1).
+     A footprint widens each kernel; cut at its unfiltered radius it misses impulses,
+     and the filtered value is then not the footprint's average (on the bundled wood at
+     a footprint of 1 example pixel, an error of a quarter of what remains). Up to this
+     radius the kernel is cut where 1 % of its energy is left beyond: 2 brings
+     ``mi-gabor bench --filtering``'s 1-spp texture error to what an exact prefilter
+     would leave, at about 1.3-1.5x the 16-spp render time. Default: 1 (fastest).
 
 Exposed parameters (``mi.traverse``): ``to_uv`` (``uv`` domain, as ``bitmap``'s; not
 differentiable), ``channel<i>.weight`` and ``channel<i>.frequency`` (differentiable).
@@ -90,7 +99,7 @@ of the point evaluation (no footprint filtering).
 """
 
 _PARAMS = ("filename", "domain", "to_uv", "to_world", "seed", "raw", "time_scale", "depth_axis",
-           "filter", "filter_width")
+           "filter", "filter_width", "filter_radius")
 
 _callback_installed = False
 
@@ -136,6 +145,10 @@ def _read_props(props: Any) -> dict[str, Any]:
     numeric = isinstance(filter_width, (int, float)) and not isinstance(filter_width, bool)
     if not numeric or not (math.isfinite(filter_width) and filter_width > 0):
         raise _fail("filter_width", f"must be a positive number, got {filter_width!r}.")
+    filter_radius = props.get("filter_radius", 1.0)
+    numeric = isinstance(filter_radius, (int, float)) and not isinstance(filter_radius, bool)
+    if not numeric or not (math.isfinite(filter_radius) and 1.0 <= filter_radius <= 4.0):
+        raise _fail("filter_radius", f"must be a number in [1, 4], got {filter_radius!r}.")
     to_uv = props.get("to_uv", None)
     to_world = props.get("to_world", None)
     if to_uv is not None and domain != "uv":
@@ -153,6 +166,7 @@ def _read_props(props: Any) -> dict[str, Any]:
         "depth_axis": depth_axis,
         "filter": filt,
         "filter_width": float(filter_width),
+        "filter_radius": float(filter_radius),
         "to_uv": None if to_uv is None else np.array(to_uv.matrix, dtype=np.float64),
         "to_world": None if to_world is None else np.array(to_world.matrix, dtype=np.float64),
     }
@@ -179,6 +193,7 @@ def _make_class():
             self.cfg = cfg
             self.descriptor: Descriptor = cfg["descriptor"]
             self.tex = ProceduralTexture(self.descriptor, cfg["seed"], cfg["depth_axis"])
+            self.tex.filter_radius = cfg["filter_radius"]
             ex = self.descriptor.example
             self._extent = (float(ex.width), float(ex.height))
             # Work arrays live on a JIT backend even in scalar variants (values identical).
@@ -447,7 +462,8 @@ def _make_class():
                 f"  seed = {self.tex.seed},\n"
                 f"  raw = {self.cfg['raw']},\n"
                 f"  to_uv = {self._to_uv_text()},\n"
-                f"  filter = {self.cfg['filter']} (width {self.cfg['filter_width']:g}),\n"
+                f"  filter = {self.cfg['filter']} (width {self.cfg['filter_width']:g}, "
+                f"radius {self.cfg['filter_radius']:g}),\n"
                 f"  mean = {self._statistics()[0]:.6g},\n"
                 f"  bytes = {d.nbytes()['total']}\n"
                 f"]"

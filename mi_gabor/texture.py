@@ -158,6 +158,9 @@ class ProceduralTexture:
         self.descriptor = descriptor
         self.seed = int(descriptor.seed if seed is None else seed)
         self.depth_axis = depth_axis
+        #: Largest truncation radius of a filtered kernel, in unfiltered radii (1: the
+        #: unfiltered radius; see :func:`mi_gabor.filtering.reach`).
+        self.filter_radius = 1.0
         self._packed: dict[Any, list[_ChannelArrays]] = {}
         self._color: dict[Any, tuple[Any, Any]] = {}
         self._prefilter: dict[Any, list[tuple[Any, float]]] = {}
@@ -333,10 +336,18 @@ class ProceduralTexture:
                     q.append(math.pi * a * a)
                     if mu is not None:
                         mu = [*mu, Float(0.0)]
-                kept = kept * _filtering.truncation_kept(_filtering.sym_det(q, dim), a, dim)
+                # Truncated farther than unfiltered: a widened kernel cut at the
+                # unfiltered radius misses impulses and is not the footprint's average.
+                reach, scale = None, 1.0
+                if self.filter_radius > 1.0:
+                    reach = _filtering.reach(sigma, a, fdim, self.filter_radius)
+                    scale = Float(reach) * (1.0 / _noise.SUBDIVISION[dim])
+                kept = kept * _filtering.truncation_kept(_filtering.sym_det(q, dim), a, dim,
+                                                         scale)
                 weight = _filtering.fade(kept)
                 live = (weight > 0.0) & active
-                g = _noise.gabor_noise(y, a, mu, n_imp, seed, live, envelope=q)
+                g = _noise.gabor_noise(y, a, mu, n_imp, seed, live, envelope=q,
+                                       radius_cells=reach)
                 # Selects, not products: a footprint too large for float32 makes amp and
                 # kept inf * 0 = NaN on lanes that drop the noise anyway.
                 total = dr.fma(dr.select(live, w * norm * amp * weight, 0.0), g, total)

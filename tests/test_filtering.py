@@ -31,10 +31,13 @@ def _iso(sd):
     return [[m.Float(sd), m.Float(0.0)], [m.Float(0.0), m.Float(sd)]]
 
 
-def test_tiny_footprint_gives_the_unfiltered_value():
+@pytest.mark.parametrize("radius", [1.0, 2.0])
+def test_tiny_footprint_gives_the_unfiltered_value(radius):
     d = rgb_descriptor()
     a = synthesize(d, 48, 48, zoom=0.999999, filter="none")
-    b = synthesize(d, 48, 48, zoom=0.999999, filter="gabor")
+    tex = ProceduralTexture(d)
+    tex.filter_radius = radius
+    b = synthesize(tex, 48, 48, zoom=0.999999, filter="gabor")
     assert np.abs(a - b).max() < 1e-4
     # ...and the two are not the same code path: a real footprint changes the values.
     c = synthesize(d, 48, 48, zoom=0.5, filter="gabor")
@@ -89,7 +92,7 @@ def test_noises_fade_out_before_they_are_dropped():
     tex = ProceduralTexture(gray_descriptor([GaborNoise(1.0, 0.0, 0.0, (1.0, 1.0), 0.0, 0.05, 8)]))
     X = _points(n=4096)
     last_live = None
-    for sd in np.geomspace(2.0, 40.0, 24):
+    for sd in np.geomspace(2.0, 80.0, 30):
         v, _, n = tex.filtered_noise_sum(X, _iso(float(sd)))
         v = np.asarray(v[0])
         n = np.broadcast_to(np.asarray(n), v.shape)
@@ -106,7 +109,7 @@ def test_synthesize_rejects_an_unknown_filter():
         synthesize(rgb_descriptor(), 8, 8, zoom=0.5, filter="box")
 
 
-def _plane(tmp_path, integrator: str, filt: str, res: int = 32):
+def _plane(tmp_path, integrator: str, filt: str, res: int = 32, radius: str = "1"):
     path = tmp_path / "d.json"
     rgb_descriptor().save(path)
     return mi.load_string(f"""
@@ -123,6 +126,7 @@ def _plane(tmp_path, integrator: str, filt: str, res: int = 32):
     <transform name="to_world"><rotate x="1" angle="-90"/><scale value="1000"/></transform>
     <bsdf type="diffuse"><texture type="gabor_noise" name="reflectance">
       <string name="filename" value="{path}"/><string name="filter" value="{filt}"/>
+      <float name="filter_radius" value="{radius}"/>
       <transform name="to_uv"><scale value="2000"/></transform></texture></bsdf>
   </shape>
 </scene>""")
@@ -147,6 +151,9 @@ def test_plugin_rejects_a_bad_filter(tmp_path):
     mi_gabor.register()
     with pytest.raises(Exception, match="gabor_noise: parameter 'filter' must be one of"):
         _plane(tmp_path, "path", "box")
+    with pytest.raises(Exception, match="gabor_noise: parameter 'filter_radius' must be a "
+                                        "number in"):
+        _plane(tmp_path, "path", "gabor", radius="0.5")
 
 
 def test_filtering_bench_runs_on_a_tiny_image():
@@ -191,3 +198,27 @@ def test_exact_prefilter_floor_reconstructs_smooth_images():
     assert abs(err.mean()) < 0.02
     # ... and the jitter is within the pixel: the error stays a fraction of a pixel.
     assert err.std() < 0.35
+
+
+def test_wider_truncation_is_the_footprint_average():
+    # A footprint larger than the kernel widens it beyond its unfiltered radius: cut
+    # there, the filtered value misses impulses; with filter_radius 2 it is the average
+    # of the point values over the footprint (a Monte Carlo oracle), several times closer.
+    # The extra sub-cells must hold the same impulses as the first ones: another
+    # realisation there would make it worse, not better.
+    import drjit.llvm.ad as m
+
+    tex = ProceduralTexture(gray_descriptor([GaborNoise(1.0, 0.0, 0.0, (1.0, 1.0), 0.0, 0.3, 8)]))
+    n, samples, sd = 2000, 1024, 2.0  # the kernel's std is 1.33 (a = 0.3)
+    xy = np.random.default_rng(0).uniform(0, 400, (2, n)).astype(np.float32)
+    z = np.random.default_rng(1).standard_normal((2, samples)).astype(np.float32)
+    px, py = ((xy[i][:, None] + sd * z[i][None, :]).ravel() for i in range(2))
+    oracle = np.asarray(tex.noise_sum([m.Float(px), m.Float(py)])[0]).reshape(n, -1).mean(1)
+    errors = {}
+    for radius in (1.0, 2.0):
+        tex.filter_radius = radius
+        v = np.asarray(tex.noise_sum([m.Float(xy[0]), m.Float(xy[1])], _iso(sd))[0])
+        errors[radius] = np.sqrt(np.mean((v - oracle) ** 2))
+    # Measured 0.135 and 0.032 (0.049 with other impulses in the extra sub-cells); the
+    # oracle's own error is about 1 / sqrt(1024) = 0.03.
+    assert errors[2.0] < 0.04 < 0.3 * errors[1.0]

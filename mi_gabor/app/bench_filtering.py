@@ -31,6 +31,8 @@ from .. import scenes as bundled
 
 #: The solid scene's camera is moved this many times farther from its target.
 SOLID_AFAR = 4.0
+#: ``filter_radius`` of the scenes' second filtered run.
+WIDE_RADIUS = 2.0
 
 
 def _load(name: str, res: int, integrator: str, filt: str, sky: bool = True):
@@ -248,7 +250,12 @@ def bench_scene(name: str, res: int = 512, ref_spp: int = 256, time_spp: int = 1
 
     # Warm the kernels up, then time 16-spp renders alternately (CPU-seconds, min).
     fnone = _load(name, res, "path_footprint", "none", sky)
-    runs = {"unf": unf, "fil": fil, "fnone": fnone}
+    # The same filtered scene with kernels truncated up to twice farther (filter_radius).
+    wide = _load(name, res, "path_footprint", "gabor", sky)
+    for t in _textures(wide):
+        t.cfg["filter_radius"] = t.tex.filter_radius = WIDE_RADIUS
+    img_w = _render(wide, sensor, 1, seed=7)
+    runs = {"unf": unf, "fil": fil, "fnone": fnone, "wide": wide}
     times: dict[str, list[float]] = {k: [] for k in runs}
     for sc in runs.values():
         _render(sc, sensor, time_spp, 1)
@@ -257,7 +264,7 @@ def bench_scene(name: str, res: int = 512, ref_spp: int = 256, time_spp: int = 1
             t0 = time.process_time()
             _render(sc, sensor, time_spp, 2)
             times[k].append(time.process_time() - t0)
-    t_u, t_f, t_n = (min(times[k]) for k in ("unf", "fil", "fnone"))
+    t_u, t_f, t_n, t_w = (min(times[k]) for k in ("unf", "fil", "fnone", "wide"))
     img16 = _render(fil, sensor, time_spp, seed=3)
     ref_mean = ref[far].mean(axis=0)
     mean_err = float(np.max(np.abs(img16[far].mean(axis=0) - ref_mean) / ref_mean))
@@ -278,11 +285,13 @@ def bench_scene(name: str, res: int = 512, ref_spp: int = 256, time_spp: int = 1
         ref_a = _reference(unf, sensor, ref_spp, integrator=alb)
         a_u = _render(unf, sensor, 1, seed=7, integrator=alb)
         a_f = _render(fil, sensor, 1, seed=7, integrator=alb)
+        a_w = _render(wide, sensor, 1, seed=7, integrator=alb)
         floor = exact_prefilter_floor(ref_a, seed=7)
         extra["texture_only"] = {
             "far_rmse_filtered": rmse_to(a_f, ref_a),
             "far_rmse_unfiltered": rmse_to(a_u, ref_a),
             "far_rmse_ratio": rmse_to(a_f, ref_a) / rmse_to(a_u, ref_a),
+            "far_rmse_ratio_filter_radius_2": rmse_to(a_w, ref_a) / rmse_to(a_u, ref_a),
             "far_rmse_exact_prefilter": rmse_to(floor, ref_a),
             "exact_prefilter_ratio": rmse_to(floor, ref_a) / rmse_to(a_u, ref_a),
         }
@@ -300,7 +309,9 @@ def bench_scene(name: str, res: int = 512, ref_spp: int = 256, time_spp: int = 1
         "far_rmse_ratio": rmse(img_f) / rmse(img_u),
         "far_mean_error": mean_err,
         "far_mean_error_1spp": mean_err_1,
+        "far_rmse_ratio_filter_radius_2": rmse(img_w) / rmse(img_u),
         "time_filtered_over_unfiltered": t_f / t_u,
+        "time_filter_radius_2_over_unfiltered": t_w / t_u,
         "time_filtered_s": t_f,
         "time_unfiltered_s": t_u,
         "time_footprint_integrator_unfiltered_s": t_n,
