@@ -21,7 +21,8 @@ this changes no second-order statistic. ``exp`` and ``cos`` are short polynomial
 
 Everything here is written on Dr.Jit arrays of whatever backend the input points have
 (LLVM on the CPU, CUDA on a GPU); the loop over rows of cells is symbolic
-(``dr.while_loop``) so the kernel stays small, and parameters arrive as opaque arrays so
+(``dr.while_loop``) so the kernel stays small (except the point-sampled 2D path, see
+:data:`UNROLL_ROWS`), and parameters arrive as opaque arrays so
 new values never trigger a recompile.
 """
 
@@ -48,11 +49,18 @@ SUBDIVISION = {2: 2, 3: 1, 4: 1}
 #: E[w^2] for random-sign impulse weights (+1 or -1).
 _WEIGHT_MOMENT2 = 1.0
 
+#: In 2D, point-sampled (no envelope, no gradient), the 5 rows of sub-cells are unrolled
+#: too: 12-20 % faster than the symbolic row loop. That path has one body per kind of
+#: noise (texture.py loops over noises symbolically); the filtered and gradient paths
+#: unroll their noises, and unrolled rows there doubled the first render's compile.
+UNROLL_ROWS = True
+
 _LCG_MUL = 1664525
 _LCG_ADD = 1013904223
 
 # 2^t on [-1/2, 1/2] and sin(2 pi s) / s in s^2 on [-1/4, 1/4]: Chebyshev fits, max
-# errors 1.7e-7 (relative) and 3e-8 (absolute).
+# errors 1.7e-7 (relative) and 3e-8 (absolute). (Degree 4 for 2^t, 2.7e-6, saved one FMA
+# per impulse, within the timing noise, and tipped the greedy spectral fit of a test.)
 _EXP2_C = (1.0000000755142244, 0.6931472067162208, 0.24022107265229553, 0.05550327202259954,
            0.00967604192991675, 0.0013400436945358244)
 _SIN_C = (6.283185280254754, -41.34168066379871, 81.60248033349706, -76.58127233317532,
@@ -350,13 +358,20 @@ def gabor_noise(
     width = dr.width(y[0])
     init = tuple(dr.zeros(Float, width) for _ in range(dim + 1)) if gradient else (
         dr.zeros(Float, width))
-    _, acc = dr.while_loop(
-        state=(UInt32(0), init),
-        cond=row_cond,
-        body=row_body,
-        labels=("row", "acc"),
-        max_iterations=-1,
-    )
+    if dim == 2 and UNROLL_ROWS and envelope is None and not gradient:
+        acc = init
+        for c in range(n_rows):
+            _, acc = row_body(UInt32(c), acc)
+        # Without the loop's mask, lanes outside ``active`` computed too: they return 0.
+        acc = dr.select(active, acc, 0.0)
+    else:
+        _, acc = dr.while_loop(
+            state=(UInt32(0), init),
+            cond=row_cond,
+            body=row_body,
+            labels=("row", "acc"),
+            max_iterations=-1,
+        )
     if radius_cells is not None:
         acc = _ring(seed, cell_u, frac1, k, radius_cells, active, acc, sub_cell, Float,
                     UInt32, Int32)
