@@ -39,9 +39,11 @@ MAX_SIDE = 64
 #: 1.5 0.177, 2.0 0.192; exponent 0.5: 0.75 0.166, 1.0 0.168, 1.25 0.171).
 BLUR_BINS = 1.0
 #: Impulses per cell of side r (the evaluator uses sub-cells of side r / 2): 25 N / 4
-#: impulse-point pairs per lookup and channel. Measured on the bundled examples (median
-#: log-spectrum distance / TV): N = 8 0.171 / 0.151, 16 0.168 / 0.136, 32 0.162 / 0.131.
-IMPULSES = 16
+#: impulse-point pairs per lookup and channel. Measured on the bundled examples at 256^2
+#: (median log-spectrum distance / TV, CPU time per lookup over the bundled spectral
+#: descriptors' in the same process): N = 4 0.199 / 0.154 x0.74, 8 0.169 / 0.145 x1.04,
+#: 16 0.158 / 0.133 x1.76, 32 0.151 / 0.124 x3.53. 8: the cost of today's descriptors.
+IMPULSES = 8
 #: Richardson-Lucy iterations (30 -> 100: median log-spectrum distance 0.168 -> 0.160 on
 #: the bundled examples; each costs two FFTs of the table).
 ITERATIONS = 100

@@ -52,11 +52,14 @@ def _bump_power(S: np.ndarray, kx: int, ky: int, radius: float = 2.5) -> float:
     return float(total)
 
 
-@pytest.mark.parametrize("exponent", [1.0, 0.5])
-def test_measured_spectrum_follows_the_table(exponent):
-    # Three quarters of the power at (6, 3), a quarter at (-9, 7) bins of 1/32 cycle/px
+@pytest.mark.parametrize("exponent, domain", [(1.0, "uv"), (0.5, "uv"), (1.0, "solid"),
+                                              (0.5, "solid_time")])
+def test_measured_spectrum_follows_the_table(exponent, domain):
+    # Three quarters of the power at (6, 3), a quarter at (-9, 7) bins of 1/32 cycle/px;
+    # a slice of the 3D and 4D noises has the same 2D spectrum.
     t = _table({(6, 3): 0.75, (-9, 7): 0.25}, exponent=exponent)
-    img = np.concatenate([synthesize(_descriptor(t, s), 256, 256, stage="noise")[..., 0]
+    img = np.concatenate([synthesize(_descriptor(t, s), 256, 256, stage="noise",
+                                     domain=domain, z=2.5, t=0.7)[..., 0]
                           for s in (1, 2)])
     S = welch_spectrum(img, SIDE)[0]
     a, b = _bump_power(S, 6, 3), _bump_power(S, -9, 7)
