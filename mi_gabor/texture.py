@@ -445,9 +445,14 @@ class ProceduralTexture:
                 share = dr.fma(dr.gather(Float, reps[2], idx),
                                filtered.kept(dr.gather(Float, reps[0], idx),
                                              dr.gather(Float, reps[1], idx)), share)
-            kept = kept * share * _filtering.truncation_kept(_filtering.sym_det(q, dim), a, dim)
+            reach, scale = None, 1.0  # filter_radius as for the other noises
+            if self.filter_radius > 1.0:
+                reach = _filtering.reach(sigma, a, fdim, self.filter_radius)
+                scale = Float(reach) * (1.0 / _noise.SUBDIVISION[dim])
+            kept = kept * share * _filtering.truncation_kept(_filtering.sym_det(q, dim), a, dim,
+                                                             scale)
             g = _noise.gabor_noise(list(X), a, None, t.impulses_per_cell, seed, active,
-                                   envelope=q, sampler=filtered)
+                                   envelope=q, sampler=filtered, radius_cells=reach)
             # A select, not a product: a footprint too large for float32 gives inf * 0.
             total = dr.fma(dr.select(active, norm * amp, 0.0), g, total)
             w2 = t.weight * t.weight

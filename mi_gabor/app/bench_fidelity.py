@@ -75,9 +75,10 @@ def measure_texture(name: str, size: int = 256, seed: int = 0) -> dict[str, Any]
     return row
 
 
-def targets(rows: list[dict[str, Any]], figure3: tuple[str, ...]) -> dict[str, Any]:
-    """Which targets hold, overall and per texture."""
-    ours = {r["name"]: r["spectral"] for r in rows}
+def targets(rows: list[dict[str, Any]], figure3: tuple[str, ...],
+            method: str = "spectral") -> dict[str, Any]:
+    """Which targets hold, overall and per texture, for ``method``'s descriptors."""
+    ours = {r["name"]: r[method] for r in rows}
     paper = {r["name"]: r["paper"] for r in rows}
     rpn = {r["name"]: r["rpn"] for r in rows}
     med = {k: (statistics.median(o[k] for o in ours.values()),
@@ -126,7 +127,8 @@ def run_bench_fidelity(as_json: bool = False, size: int = 256, seed: int = 0,
         row["example_anisotropy"] = structure(read_image(scenes.example(n), min_size=16))[0]
         rows.append(row)
     result = {"size": size, "seed": seed, "rows": rows,
-              "targets": targets(rows, FIGURE3_EXAMPLES)}
+              "targets": targets(rows, FIGURE3_EXAMPLES),
+              "targets_sampled": targets(rows, FIGURE3_EXAMPLES, "sampled")}
     if as_json:
         print(json.dumps(result, indent=1, default=float))
     else:
@@ -169,7 +171,12 @@ def _print(result: dict[str, Any], figure3: tuple[str, ...]) -> None:
     print(f"Figure 3 textures at or below random phase on log spectrum: "
           f"{len(f3['textures'])} of 6 {f3['textures']} (target >= 4): "
           f"{'met' if f3['met'] else 'NOT met'}")
-    keys = list(next(iter(t["per_texture"].values())))
-    print(f"{'per texture':14s} " + " ".join(f"{k[:10]:>10s}" for k in keys))
-    for n, checks in t["per_texture"].items():
-        print(f"{n:14s} " + " ".join(f"{'yes' if checks[k] else 'NO':>10s}" for k in keys))
+    for tt, title in ((t, "per texture"), (result["targets_sampled"], "sampled")):
+        keys = list(next(iter(tt["per_texture"].values())))
+        print(f"{title:14s} " + " ".join(f"{k[:10]:>10s}" for k in keys))
+        for n, checks in tt["per_texture"].items():
+            print(f"{n:14s} " + " ".join(f"{'yes' if checks[k] else 'NO':>10s}" for k in keys))
+    ts = result["targets_sampled"]
+    print(f"sampled, Figure 3 textures at or below random phase on log spectrum: "
+          f"{len(ts['figure3_at_or_below_rpn']['textures'])} of 6 "
+          f"{ts['figure3_at_or_below_rpn']['textures']}")
