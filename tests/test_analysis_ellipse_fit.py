@@ -5,7 +5,13 @@ import math
 import numpy as np
 import pytest
 
-from mi_gabor.analysis.ellipse_fit import Ellipse, ellipse_iou, fit_ellipses, rasterize
+from mi_gabor.analysis.ellipse_fit import (
+    Ellipse,
+    ellipse_iou,
+    fit_ellipses,
+    moment_ellipse,
+    rasterize,
+)
 from mi_gabor.errors import MiGaborError
 
 
@@ -34,6 +40,25 @@ def test_a_rasterised_ellipse_is_recovered(seed):
     _assert_close(fit.ellipses[0], true)
     assert fit.xor <= 0.03 * mask.sum()  # the true ellipse has 0
     assert fit.area == mask.sum()
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_the_moment_ellipse_of_a_rasterised_ellipse_is_that_ellipse(seed):
+    # The spectral method's proposals: no search, but a filled ellipse's moments give it
+    # back to within the pixel grid (a rotated or shifted one would fail).
+    rng = np.random.default_rng(seed)
+    true = Ellipse((rng.uniform(25, 40), rng.uniform(25, 40)),
+                   (rng.uniform(8, 16), rng.uniform(3, 6)), rng.uniform(-1.5, 1.5))
+    true = Ellipse.from_covariance(true.centre, true.covariance())
+    mask = rasterize(true, (64, 64))
+    fit = moment_ellipse(mask)
+    assert len(fit.ellipses) == 1 and fit.area == mask.sum()
+    _assert_close(fit.ellipses[0], true)
+    assert fit.xor <= 0.06 * mask.sum()
+    sym = rasterize(Ellipse((0.0, 0.0), (11.0, 4.0), 0.5), (64, 64), origin=(32, 32))
+    centred = moment_ellipse(sym, symmetric=True, origin=(32, 32))
+    assert centred.ellipses[0].centre == (0.0, 0.0)
+    _assert_close(centred.ellipses[0], Ellipse((0.0, 0.0), (11.0, 4.0), 0.5))
 
 
 def test_two_separate_ellipses_give_two():
