@@ -22,7 +22,7 @@ this changes no second-order statistic. ``exp`` and ``cos`` are short polynomial
 Everything here is written on Dr.Jit arrays of whatever backend the input points have
 (LLVM on the CPU, CUDA on a GPU); the loop over rows of cells is symbolic
 (``dr.while_loop``) so the kernel stays small (except the point-sampled 2D path, see
-:data:`UNROLL_ROWS`), and parameters arrive as opaque arrays so
+:data:`UNROLL_ROWS_IMPULSES`), and parameters arrive as opaque arrays so
 new values never trigger a recompile.
 """
 
@@ -50,10 +50,13 @@ SUBDIVISION = {2: 2, 3: 1, 4: 1}
 _WEIGHT_MOMENT2 = 1.0
 
 #: In 2D, point-sampled (no envelope, no gradient), the 5 rows of sub-cells are unrolled
-#: too: 12-20 % faster than the symbolic row loop. That path has one body per kind of
-#: noise (texture.py loops over noises symbolically); the filtered and gradient paths
-#: unroll their noises, and unrolled rows there doubled the first render's compile.
-UNROLL_ROWS = True
+#: too when a sub-cell holds at most this many impulses (N <= 4, the analysis default):
+#: 12-20 % faster than the symbolic row loop, same bits. That path has one body per kind
+#: of noise (texture.py loops over noises symbolically), but with 2 impulses per
+#: sub-cell the bench descriptor's first call compiled 0.7 s longer (2.0-2.3 s against
+#: the 2 s target); the filtered and gradient paths unroll their noises, and unrolled
+#: rows there doubled the first render's compile. 0 turns it off.
+UNROLL_ROWS_IMPULSES = 1
 
 _LCG_MUL = 1664525
 _LCG_ADD = 1013904223
@@ -358,7 +361,8 @@ def gabor_noise(
     width = dr.width(y[0])
     init = tuple(dr.zeros(Float, width) for _ in range(dim + 1)) if gradient else (
         dr.zeros(Float, width))
-    if dim == 2 and UNROLL_ROWS and envelope is None and not gradient:
+    if (dim == 2 and envelope is None and not gradient and unrolled
+            and n_max <= UNROLL_ROWS_IMPULSES):
         acc = init
         for c in range(n_rows):
             _, acc = row_body(UInt32(c), acc)

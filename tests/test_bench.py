@@ -47,3 +47,12 @@ def test_reference_kernel_is_the_original_noise():
     assert noise.gabor_noise is kernel
     assert old.var() == pytest.approx(1.0, abs=0.15) and new.var() == pytest.approx(1.0, abs=0.15)
     assert np.abs(old - new).max() > 0.1  # other impulses: it is another kernel
+
+
+def test_render_bench_times_the_shipped_and_the_point_sampled_plane():
+    from mi_gabor.app.bench import bench_render
+
+    r = bench_render(spp=1, res=16, repeats=1)
+    for key in ("gabor", "point", "bitmap"):
+        assert r[f"render_{key}_s"] > 0
+    assert r["render_ratio_point_sampled_vs_bitmap"] == r["render_point_s"] / r["render_bitmap_s"]

@@ -150,9 +150,11 @@ def bench_first_call(size: int = BENCH_SIZE) -> dict[str, float]:
 def bench_render(spp: int = 16, res: int = 512, repeats: int = 3) -> dict[str, float]:
     """Render times of scenes/plane.xml (gabor_noise) and scenes/plane_bitmap.xml.
 
-    CPU-seconds (``time.process_time``, all threads), the two scenes alternated
-    ``repeats`` times after one compiling render each; the fastest of each is kept and
-    the ratio is the ratio of the two.
+    CPU-seconds (``time.process_time``, all threads), the scenes alternated ``repeats``
+    times after one compiling render each; the fastest of each is kept and the ratio is
+    the ratio of the two. ``gabor`` is the scene as shipped (``path_footprint``, filtered
+    texture); ``point`` the same scene point-sampled (``path``, ``filter=none``): the
+    noise kernel's own share, without the filtering's.
     """
     import drjit as dr
     import mitsuba as mi
@@ -160,8 +162,11 @@ def bench_render(spp: int = 16, res: int = 512, repeats: int = 3) -> dict[str, f
     from ..render import load_scene
 
     scenes, out = {}, {}
-    for key, scene_file in (("gabor", "plane.xml"), ("bitmap", "plane_bitmap.xml")):
-        scenes[key] = load_scene(bundled.scene(scene_file), {"res": str(res), "spp": str(spp)})
+    point = {"integrator": "path", "filter": "none"}
+    for key, scene_file, extra in (("gabor", "plane.xml", {}), ("point", "plane.xml", point),
+                                   ("bitmap", "plane_bitmap.xml", {})):
+        scenes[key] = load_scene(bundled.scene(scene_file),
+                                 {"res": str(res), "spp": str(spp), **extra})
         t0 = time.process_time()  # the first render compiles
         np.asarray(mi.render(scenes[key], spp=spp, seed=0))
         out[f"render_{key}_first_s"] = time.process_time() - t0
@@ -176,6 +181,7 @@ def bench_render(spp: int = 16, res: int = 512, repeats: int = 3) -> dict[str, f
     for key in scenes:
         out[f"render_{key}_s"] = min(times[key])
     out["render_ratio_vs_bitmap"] = out["render_gabor_s"] / out["render_bitmap_s"]
+    out["render_ratio_point_sampled_vs_bitmap"] = out["render_point_s"] / out["render_bitmap_s"]
     return out
 
 
@@ -287,6 +293,8 @@ def run_bench(as_json: bool = False, analysis: bool = True, render: bool = True)
         results["render_gabor_1spp_s"] = one["render_gabor_s"]
         results["render_bitmap_1spp_s"] = one["render_bitmap_s"]
         results["render_ratio_vs_bitmap_1spp"] = one["render_ratio_vs_bitmap"]
+        results["render_ratio_point_sampled_vs_bitmap_1spp"] = (
+            one["render_ratio_point_sampled_vs_bitmap"])
         results.update(bench_cold_render())
     if analysis:
         results.update(bench_cold_analysis())
@@ -323,6 +331,9 @@ def _print_table(r: dict[str, Any]) -> None:
         print(f"            plane 512^2 1 spp: gabor {r['render_gabor_1spp_s']:.3f}s, bitmap "
               f"{r['render_bitmap_1spp_s']:.3f}s, ratio {r['render_ratio_vs_bitmap_1spp']:.2f}"
               "   target <= 2")
+        print(f"            point-sampled (path, filter=none): ratio "
+              f"{r['render_ratio_point_sampled_vs_bitmap']:.2f} at 16 spp, "
+              f"{r['render_ratio_point_sampled_vs_bitmap_1spp']:.2f} at 1 spp")
         print(f"            first renders (compile): gabor {r['render_gabor_first_s']:.2f}s, "
               f"bitmap {r['render_bitmap_first_s']:.2f}s")
         print(f"            fresh process, empty kernel cache, plane 256^2 1 spp: load + render "
