@@ -31,6 +31,9 @@ from .options import AnalysisOptions
 from .stages import StageClock
 
 #: Largest table side (bins of 1 / 64 cycles per pixel), the metric's largest crop too.
+#: Smaller tables lose what the crop resolves (bundled examples, 8 impulses: median
+#: log-spectrum distance / TV 0.169 / 0.145 at 64, 0.179 / 0.155 at 32, 0.190 / 0.178 at
+#: 24; fur 0.26 / 0.26 at 64, 0.40 / 0.37 at 32) for 3.4x fewer bytes at most.
 MAX_SIDE = 64
 #: Kernel blur, as the standard deviation of its power spectrum in table bins. A narrower
 #: kernel is wider in space: fewer impulses per pixel at the same cost, whose few
