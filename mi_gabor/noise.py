@@ -76,6 +76,14 @@ def kernel_radius(bandwidth: Any) -> Any:
     return math.sqrt(-math.log(TRUNCATION) / math.pi) / bandwidth
 
 
+def pairs_per_lookup(impulses_per_cell: float, dim: int = 2) -> float:
+    """Impulse-point pairs one noise evaluates per lookup, on average: the
+    ``(2k + 1)^D`` sub-cells around a point (``k = SUBDIVISION[D]``) times their
+    ``N / k^D`` impulses (2D: ``6.25 N``; 3D and 4D: ``3^D N``)."""
+    k = SUBDIVISION[dim]
+    return (2 * k + 1) ** dim * impulses_per_cell / k**dim
+
+
 def unit_variance_scale(bandwidth: Any, frequency: Any, impulses_per_cell: Any, dim: int):
     """Factor that gives the noise unit variance (works on floats and Dr.Jit arrays).
 

@@ -56,3 +56,13 @@ def test_render_bench_times_the_shipped_and_the_point_sampled_plane():
     for key in ("gabor", "point", "bitmap"):
         assert r[f"render_{key}_s"] > 0
     assert r["render_ratio_point_sampled_vs_bitmap"] == r["render_point_s"] / r["render_bitmap_s"]
+
+
+def test_pairs_per_lookup_counts_the_sub_cells():
+    from mi_gabor.app.bench_fidelity import impulse_pairs
+    from mi_gabor.noise import SUBDIVISION, pairs_per_lookup
+
+    # 2D: 5 x 5 sub-cells of side r / 2 with N / 4 impulses each; 3D and 4D: 3^D cells.
+    assert SUBDIVISION[2] == 2 and pairs_per_lookup(8, 2) == 50.0
+    assert pairs_per_lookup(8, 3) == 216.0 and pairs_per_lookup(4, 4) == 324.0
+    assert impulse_pairs(bench_descriptor()) == 10 * 50

@@ -69,7 +69,9 @@ def bench_descriptor(impulses_per_cell: int = 8) -> Descriptor:
 
 
 def kernel_evaluations_per_point(descriptor: Descriptor, dim: int = 2) -> int:
-    """Impulse-point pairs evaluated per point: sum over noises of 3^D cells x N impulses."""
+    """Impulse-point pairs per point as the kernel before issue 9 evaluated them (3^D
+    cells x N impulses, summed over the noises): the bench descriptor's fixed workload
+    (720). Today's kernel evaluates fewer (:func:`mi_gabor.noise.pairs_per_lookup`)."""
     return sum(3**dim * n.impulses_per_cell for ch in descriptor.channels for n in ch.noises)
 
 

@@ -15,7 +15,7 @@ field with the example's exact spectrum), with the metrics of
   out-of-gamut fraction <= 1 %, no 8 x 8 patch copied, W1 and Delta E00 no worse than
   the paper method's (within ``SAME`` of it: two seeds of one descriptor differ that
   much), the evaluator's bytes at most twice the paper's, and impulse-point pairs per
-  lookup (3^2 cells x impulses per cell, summed over the noises) no more than the paper's;
+  lookup (the kernel's sub-cells x impulses, summed over the noises) no more than the paper's;
 - analysis CPU seconds per example (``time.process_time``, this process; the first
   analysis also pays the evaluator's compilation).
 """
@@ -37,11 +37,15 @@ SAME_FLOOR = {"wasserstein1": 0.001, "ciede2000": 0.25}
 
 
 def impulse_pairs(descriptor: Any, dim: int = 2) -> int:
-    """Impulse-point pairs a lookup evaluates: 3^dim cells x impulses, over all noises
+    """Impulse-point pairs a lookup evaluates on average with today's kernel
+    (:func:`mi_gabor.noise.pairs_per_lookup`: 6.25 N per noise in 2D), over all noises
     (a sampled-spectrum channel's noise counts as one)."""
-    return sum(3**dim * n.impulses_per_cell for c in descriptor.channels for n in c.noises) + sum(
-        3**dim * c.spectrum.impulses_per_cell for c in descriptor.channels
-        if c.spectrum is not None)
+    from mi_gabor.noise import pairs_per_lookup
+
+    counts = [n.impulses_per_cell for c in descriptor.channels for n in c.noises]
+    counts += [c.spectrum.impulses_per_cell for c in descriptor.channels
+               if c.spectrum is not None]
+    return round(sum(pairs_per_lookup(n, dim) for n in counts))
 
 #: Analysis methods measured (the first is "ours" in the targets); ``sampled`` is the
 #: sampled-frequency noise (mi_gabor.analysis.sampled_spectrum), a row for comparison.
