@@ -154,6 +154,10 @@ def test_plugin_rejects_a_bad_filter(tmp_path):
     with pytest.raises(Exception, match="gabor_noise: parameter 'filter_radius' must be a "
                                         "number in"):
         _plane(tmp_path, "path", "gabor", radius="0.5")
+    from mi_gabor.app.bench_filtering import _textures
+
+    (tex,) = _textures(_plane(tmp_path, "path_footprint", "gabor", radius="2"))
+    assert tex.tex.filter_radius == 2.0 and "radius 2" in str(tex)
 
 
 def test_filtering_bench_runs_on_a_tiny_image():
