@@ -226,3 +226,22 @@ def test_wider_truncation_is_the_footprint_average():
     # Measured 0.135 and 0.032 (0.049 with other impulses in the extra sub-cells); the
     # oracle's own error is about 1 / sqrt(1024) = 0.03.
     assert errors[2.0] < 0.04 < 0.3 * errors[1.0]
+
+
+def test_wider_truncation_is_the_footprint_average_in_3d():
+    # The same in a solid domain: the extra cells cover a cube shell.
+    import drjit.llvm.ad as m
+
+    tex = ProceduralTexture(gray_descriptor([GaborNoise(1.0, 0.0, 0.0, (1.0, 1.0), 0.0, 0.3, 4)]))
+    n, samples, sd = 1000, 512, 2.0
+    xyz = np.random.default_rng(0).uniform(0, 200, (3, n)).astype(np.float32)
+    z = np.random.default_rng(1).standard_normal((3, samples)).astype(np.float32)
+    pts = [m.Float((xyz[i][:, None] + sd * z[i][None, :]).ravel()) for i in range(3)]
+    oracle = np.asarray(tex.noise_sum(pts)[0]).reshape(n, -1).mean(1)
+    axes = [[m.Float(sd if j == i else 0.0) for j in range(3)] for i in range(3)]
+    errors = {}
+    for radius in (1.0, 2.0):
+        tex.filter_radius = radius
+        v = np.asarray(tex.noise_sum([m.Float(c) for c in xyz], axes)[0])
+        errors[radius] = np.sqrt(np.mean((v - oracle) ** 2))
+    assert errors[2.0] < 0.4 * errors[1.0]  # measured 0.047 and 0.154
