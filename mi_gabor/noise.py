@@ -227,7 +227,6 @@ def gabor_noise(
         if envelope is None:
             raise ValueError("gabor_noise: radius_cells is for a filtered envelope only")
         radius_cells = dr.maximum(UInt32(radius_cells), k)
-        limit2 = Float(radius_cells * radius_cells)
     # Carrier in cycles per sub-cell side.
     f_sub = None if carrier is None else [f * side for f in carrier]
     quad = None
@@ -263,22 +262,26 @@ def gabor_noise(
             rng = rng * _LCG_MUL + _LCG_ADD
             u = dr.reinterpret_array(Float, (rng >> 9) | 0x3F800000)  # uniform in [1, 2)
             d.append(r - u)
-        r2 = d[0] * d[0]
-        for dk in d[1:]:
-            r2 = dr.fma(dk, dk, r2)
         if quad is None:
+            r2 = d[0] * d[0]
+            for dk in d[1:]:
+                r2 = dr.fma(dk, dk, r2)
             value = env = _exp2(r2 * exp2_scale, Float, Int32)
+            within = r2 < limit2
         else:
-            # The filtered envelope is wider than the kernel: its exponent stays far
-            # inside _exp2's range where the kernel reaches; the clamp keeps the lanes
-            # outside (discarded below) finite too.
             form = None
             for i_ in range(dim - 1, -1, -1):
                 row = quad[i_][0] * d[i_]
                 for q, dj in zip(quad[i_][1:], d[i_ + 1:]):
                     row = dr.fma(q, dj, row)
                 form = row * d[i_] if form is None else dr.fma(row, d[i_], form)
-            value = env = _exp2(dr.maximum(form, -100.0), Float, Int32)
+            # A filtered kernel is cut where its envelope falls to TRUNCATION of its
+            # peak, as the unfiltered one (without footprint: |d| < r), within the
+            # sub-cells visited; no |d| then (3 operations fewer per impulse). Where
+            # the kernel reaches, the exponent is in [log2(TRUNCATION), 0]; lanes
+            # outside are discarded below whatever _exp2 gives them.
+            value = env = _exp2(form, Float, Int32)
+            within = form > math.log2(TRUNCATION)
         f_imp = f_sub
         if sampler is not None:  # this impulse's carrier (per sub-cell side), phase, weight
             rng, f_imp, phase, amp = sampler(rng)
@@ -291,7 +294,7 @@ def gabor_noise(
             value = env * _cos_2pi(phase, Float)
         # Random sign from bit 31 - (i mod 16) of the sub-cell's sign word.
         sign = (words << (i % 16)) & 0x80000000
-        inside = keep & (r2 < limit2)
+        inside = keep & within
         if not gradient:
             value = _flip_sign(value, sign, Float, UInt32)
             return rng, dr.select(inside, value, 0.0) + acc

@@ -206,7 +206,8 @@ def test_exact_prefilter_floor_reconstructs_smooth_images():
 
 def test_wider_truncation_is_the_footprint_average():
     # A footprint larger than the kernel widens it beyond its unfiltered radius: cut
-    # there, the filtered value misses impulses; with filter_radius 2 it is the average
+    # at the usual sub-cells, the filtered value misses impulses; with filter_radius 2
+    # it is the average
     # of the point values over the footprint (a Monte Carlo oracle), several times closer.
     # The extra sub-cells must hold the same impulses as the first ones: another
     # realisation there would make it worse, not better.
@@ -223,9 +224,9 @@ def test_wider_truncation_is_the_footprint_average():
         tex.filter_radius = radius
         v = np.asarray(tex.noise_sum([m.Float(xy[0]), m.Float(xy[1])], _iso(sd))[0])
         errors[radius] = np.sqrt(np.mean((v - oracle) ** 2))
-    # Measured 0.135 and 0.032 (0.049 with other impulses in the extra sub-cells); the
-    # oracle's own error is about 1 / sqrt(1024) = 0.03.
-    assert errors[2.0] < 0.04 < 0.3 * errors[1.0]
+    # Measured 0.059 and 0.024 (0.044 with other impulses in the extra sub-cells); the
+    # oracle's own error is about 1 / sqrt(1024) = 0.03 of the point values' 1.
+    assert errors[2.0] < 0.032 < 0.6 * errors[1.0]
 
 
 def test_wider_truncation_is_the_footprint_average_in_3d():
@@ -233,7 +234,7 @@ def test_wider_truncation_is_the_footprint_average_in_3d():
     import drjit.llvm.ad as m
 
     tex = ProceduralTexture(gray_descriptor([GaborNoise(1.0, 0.0, 0.0, (1.0, 1.0), 0.0, 0.3, 4)]))
-    n, samples, sd = 1000, 512, 2.0
+    n, samples, sd = 1000, 2048, 2.0
     xyz = np.random.default_rng(0).uniform(0, 200, (3, n)).astype(np.float32)
     z = np.random.default_rng(1).standard_normal((3, samples)).astype(np.float32)
     pts = [m.Float((xyz[i][:, None] + sd * z[i][None, :]).ravel()) for i in range(3)]
@@ -244,4 +245,5 @@ def test_wider_truncation_is_the_footprint_average_in_3d():
         tex.filter_radius = radius
         v = np.asarray(tex.noise_sum([m.Float(c) for c in xyz], axes)[0])
         errors[radius] = np.sqrt(np.mean((v - oracle) ** 2))
-    assert errors[2.0] < 0.4 * errors[1.0]  # measured 0.047 and 0.154
+    # Measured 0.038 and 0.020; the oracle's own error is about 0.4 / sqrt(2048) = 0.009.
+    assert errors[2.0] < 0.7 * errors[1.0]
