@@ -82,12 +82,12 @@ Procedural Gabor-noise texture (:monosp:`gabor_noise`)
  * - filter_radius
    - |float|
    - Largest truncation radius of a filtered kernel, in unfiltered kernel radii (>= 1).
-     A footprint widens each kernel; cut at its unfiltered radius it misses impulses,
-     and the filtered value is then not the footprint's average (on the bundled wood at
-     a footprint of 1 example pixel, an error of a quarter of what remains). Up to this
-     radius the kernel is cut where 1 % of its energy is left beyond: 2 brings
-     ``mi-gabor bench --filtering``'s 1-spp texture error to what an exact prefilter
-     would leave, at about 1.3-1.5x the 16-spp render time. Default: 1 (fastest).
+     A footprint widens each kernel; cut at the cells around its unfiltered radius it
+     misses impulses, and the filtered value is then not the footprint's average where
+     the footprint exceeds the kernel. Up to this radius more cells are visited, until 1 %
+     of the widened kernel's energy is left beyond: 2 brings ``mi-gabor bench
+     --filtering``'s 1-spp texture error on the plane to about what an exact prefilter
+     would leave, at about 1.3-1.6x the 16-spp render time. Default: 1 (fastest).
 
 Exposed parameters (``mi.traverse``): ``to_uv`` (``uv`` domain, as ``bitmap``'s; not
 differentiable), ``channel<i>.weight`` and ``channel<i>.frequency`` (differentiable).
