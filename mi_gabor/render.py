@@ -70,7 +70,13 @@ def load_scene(path: str | os.PathLike, defines: dict[str, str] | None = None,
         raise MiGaborError(f"{path}: no such scene file.")
     register(variant)
     try:
-        return mi.load_file(str(path), **(defines or {}))
+        # parallel=False: Mitsuba numbers a scene's emitters, shapes and BSDFs in the
+        # order their (thread-pool) constructors start, and bakes some of those numbers
+        # into the render kernel as literals (the environment emitter's, for one). Loaded
+        # in parallel, plane.xml's two emitters swapped numbers in 6 of 40 fresh
+        # processes: another kernel hash, a recompile with a warm cache. In file order
+        # they are the same in every process; the bundled scenes load no slower.
+        return mi.load_file(str(path), parallel=False, **(defines or {}))
     except Exception as e:  # Mitsuba raises RuntimeError / ValueError with nested text
         raise _scene_error(str(path), e) from e
 
@@ -97,7 +103,7 @@ def load_scene_without(path: str | os.PathLike, emitter_type: str,
     saved = mi.FileResolver(mi.file_resolver())
     mi.file_resolver().prepend(str(path.parent.resolve()))
     try:
-        return mi.load_string(text, **(defines or {}))
+        return mi.load_string(text, parallel=False, **(defines or {}))  # see load_scene
     except Exception as e:
         raise _scene_error(str(path), e) from e
     finally:

@@ -79,3 +79,29 @@ def test_descriptors_with_other_noise_counts_share_the_kernel():
         dr.set_flag(dr.JitFlag.KernelHistory, False)
     assert len(set(hashes)) == 1
     assert kernels[0]["hash"] != hashes[0]  # kinds of noise are structure
+
+
+def test_scene_objects_are_numbered_in_file_order(tmp_path):
+    # Mitsuba bakes some object numbers into the render kernel (the environment
+    # emitter's); loaded in parallel, an emitter whose child texture takes longer to
+    # build gets its number after the next one, and in a fresh process plane.xml's two
+    # emitters swapped numbers now and then: another kernel hash, a warm-cache miss.
+    import mitsuba as mi
+    import numpy as np
+
+    from mi_gabor.render import load_scene
+
+    mi.Bitmap(np.random.default_rng(0).random((32, 32, 3)).astype(np.float32)).write(
+        str(tmp_path / "slow.exr"))
+    (tmp_path / "two_lights.xml").write_text("""<scene version="3.0.0">
+        <emitter type="spot"><texture type="bitmap" name="texture">
+            <string name="filename" value="slow.exr"/></texture></emitter>
+        <emitter type="point"><point name="position" x="0" y="0" z="1"/></emitter>
+        <shape type="sphere"/>
+    </scene>""")
+    for _ in range(3):
+        scene = load_scene(tmp_path / "two_lights.xml")
+        ids = [int(dr.reinterpret_array(mi.UInt32, mi.EmitterPtr(e))[0])
+               for e in scene.emitters()]
+        assert [str(e).split("[")[0] for e in scene.emitters()] == ["SpotLight", "PointLight"]
+        assert ids[0] < ids[1]

@@ -219,39 +219,55 @@ def _same_structure(descriptor: Descriptor) -> Descriptor:
     return descriptor.replace(channels=channels, seed=descriptor.seed + 1)
 
 
-def bench_cold_render(res: int = 256) -> dict[str, float]:
+def bench_cold_render(res: int = 256, warm_processes: int = 8) -> dict[str, float]:
     """First render of scenes/plane.xml (1 spp) in a fresh process with an empty kernel
-    cache, then the kernel-cache misses of two fresh processes with the cache warm.
+    cache, then the kernel-cache misses of ``warm_processes`` fresh processes with the
+    cache warm.
 
     Dr.Jit keeps compiled kernels in ``$HOME/.drjit``; a temporary HOME empties it. The
-    warm processes render the plane with the bundled descriptor and with one of the
-    same structure (other values and seed): a stable kernel hash means no miss.
+    warm processes render the plane alternately with the bundled descriptor and with one
+    of the same structure (other values and seed): a stable kernel hash means no miss.
+    Each starts from its own copy of the cache the cold process left, so that a kernel
+    one of them rebuilt cannot hide the same miss in the next (a miss that comes from
+    something that differs between processes shows only in some of them: the figure is
+    the most kernels any one process rebuilt, beside how many processes rebuilt one).
     """
+    import shutil
+
     from ..descriptor import Descriptor
 
     scene = str(bundled.scene("plane.xml"))
     wood = bundled.descriptor("wood")
     code = _COLD_RENDER.format(scene=scene, res=res)
-    with tempfile.TemporaryDirectory() as home:
-        other = os.path.join(home, "same_structure.json")
+    with tempfile.TemporaryDirectory() as tmp:
+        other = os.path.join(tmp, "same_structure.json")
         _same_structure(Descriptor.load(wood)).save(other)
-        env = dict(os.environ, HOME=home)
+        cold_home = os.path.join(tmp, "cold")
+        os.mkdir(cold_home)
 
-        def run(*textures: str) -> list[float]:
-            out = subprocess.run([sys.executable, "-c", code, *textures], env=env,
+        def run(home: str, *textures: str) -> list[float]:
+            out = subprocess.run([sys.executable, "-c", code, *textures],
+                                 env=dict(os.environ, HOME=home),
                                  capture_output=True, text=True, check=True)
             return [float(v) for v in out.stdout.split()[-4:]]
 
-        imports, cold, cold_wall, cold_misses = run(str(wood))
+        imports, cold, cold_wall, cold_misses = run(cold_home, str(wood))
         # One process per render: a second scene in one process gets other Mitsuba
         # object ids, which are literals of its kernel (that is Mitsuba's, not ours).
-        warm_misses = run(str(wood))[-1] + run(other)[-1]
+        warm_misses = []
+        for i in range(warm_processes):
+            home = os.path.join(tmp, f"warm{i}")
+            shutil.copytree(cold_home, home)
+            warm_misses.append(int(run(home, str(wood) if i % 2 == 0 else other)[-1]))
+            shutil.rmtree(home)
     return {
         "first_render_cold_s": cold,
         "first_render_cold_wall_s": cold_wall,
         "first_render_cold_import_s": imports,
         "first_render_cold_kernels_compiled": int(cold_misses),
-        "warm_cache_misses": int(warm_misses),
+        "warm_cache_misses": max(warm_misses, default=0),
+        "warm_cache_processes": warm_processes,
+        "warm_cache_processes_with_a_miss": sum(m > 0 for m in warm_misses),
     }
 
 
@@ -342,7 +358,9 @@ def _print_table(r: dict[str, Any]) -> None:
               f"{r['first_render_cold_s']:.2f} CPU-s ({r['first_render_cold_wall_s']:.2f}s wall, "
               f"imports {r['first_render_cold_import_s']:.2f}s)   target <= 1.5 s")
         print(f"            warm cache, same descriptor and one of the same structure: "
-              f"{r['warm_cache_misses']} kernels rebuilt   target 0")
+              f"at most {r['warm_cache_misses']} kernels rebuilt per process "
+              f"({r['warm_cache_processes_with_a_miss']} of {r['warm_cache_processes']} "
+              "fresh processes rebuilt one)   target 0")
     if "analysis_128_rgb_cold_s" in r:
         print(f"analysis    carpet 128^2 RGB, fresh process, empty cache, imports included: "
               f"{r['analysis_128_rgb_cold_s']:.2f} CPU-s ({r['analysis_128_rgb_cold_wall_s']:.2f}s"
