@@ -579,7 +579,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="paper: the paper's noises, one per quantized spectrum area, weights "
                         "relaxed through the evaluator; spectral: one moment ellipse per area "
                         "as a start, all noises fitted jointly on the whole spectrum, at most "
-                        f"one noise per area (default: {a['method']})")
+                        "one noise per area; sampled: per channel one noise whose impulses "
+                        "draw their frequencies from a table fitted to the spectrum "
+                        "(Galerne et al. 2012; descriptor format 3) "
+                        f"(default: {a['method']})")
     s.add_argument("--noise-budget", type=_non_negative_int, default=None,
                    help="spectral method: most noises over all channels; 0 is the count of "
                         "the paper's selected areas (one noise each) for the example "
