@@ -137,7 +137,9 @@ def _check_spectrum(source: str, w: str, t: Any) -> None:
     if len(t.levels) != rows * cols:
         raise _fail(source, f"{w}.levels_u8", f"must hold {rows * cols} bytes for side "
                     f"{t.side} ({rows} rows of {cols}), got {len(t.levels)}")
-    if not any(t.levels) or any(not 0 <= q <= LEVELS for q in t.levels):
+    if any(not 0 <= q <= LEVELS for q in t.levels):  # a table built in code, not bytes
+        raise _fail(source, f"{w}.levels_u8", f"must hold levels in [0, {LEVELS}]")
+    if not any(t.levels):
         raise _fail(source, f"{w}.levels_u8", "must have at least one non-empty bin")
     _in(source, f"{w}.weight", t.weight, "weight")
     _in(source, f"{w}.bandwidth", t.bandwidth, "spectrum_bandwidth")

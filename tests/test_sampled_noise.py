@@ -279,3 +279,19 @@ def test_sampled_analysis_recovers_the_spectrum():
     # family it is: 0.11); the kernel's blur of one bin widens the narrow blob's flanks.
     assert log_spectrum_distance(example, out) < 0.4
     assert out.std() == pytest.approx(example.std(), rel=0.15)
+
+
+def test_levels_out_of_range_are_named_as_such():
+    # A table built in code (not decoded from bytes) can hold a level above 255: the
+    # limits say so, not that the table is empty.
+    from dataclasses import replace
+
+    from mi_gabor.descriptor_limits import check_limits
+
+    t = _table({(5, 2): 1.0})
+    bad = replace(t, levels=(300, *t.levels[1:]))
+    with pytest.raises(MiGaborError, match=r"spectrum\.levels_u8' must hold levels in \[0, 255\]"):
+        check_limits(_descriptor(bad), "code")
+    empty = replace(t, levels=(0,) * len(t.levels))
+    with pytest.raises(MiGaborError, match="at least one non-empty bin"):
+        check_limits(_descriptor(empty), "code")
