@@ -110,6 +110,9 @@ def fit_table(channel: np.ndarray, side: int, *, blur_bins: float = BLUR_BINS,
         spectrum itself, no deconvolution).
     weight : float, optional
         The noise's standard deviation (default: the channel's).
+    exponent : float
+        Bins are drawn with probability ``~ p^exponent``, in (0, 1]
+        (:meth:`mi_gabor.spectral_table.SpectralTable.sampling`).
 
     Returns
     -------

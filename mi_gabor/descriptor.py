@@ -26,11 +26,14 @@ import math
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from .errors import MiGaborError
+
+if TYPE_CHECKING:  # spectral_table imports Dr.Jit: loaded only where a table is used
+    from .spectral_table import SpectralTable
 
 FORMAT = "mi-gabor-descriptor"
 #: The newest version. Version 3 adds a channel's optional ``spectrum`` (a sampled-frequency
@@ -199,7 +202,7 @@ class Channel:
     noises: tuple[GaborNoise, ...]
     cosines: tuple[CosineWave, ...]
     histogram: HistogramMap
-    spectrum: Any = None
+    spectrum: SpectralTable | None = None
 
 
 @dataclass(frozen=True)
@@ -459,7 +462,7 @@ def _encode_histogram(h: HistogramMap) -> dict[str, Any]:
     }
 
 
-def _encode_table(t: Any) -> dict[str, Any]:
+def _encode_table(t: SpectralTable) -> dict[str, Any]:
     """A :class:`~mi_gabor.spectral_table.SpectralTable` as JSON (levels as base64 bytes)."""
     import base64
 
@@ -608,7 +611,7 @@ class _Parser:
                                                    "uint16 values in base64")
         return {"input_range": h["input_range"], "values": list(values)}
 
-    def spectrum(self, data: Any, where: str) -> Any:
+    def spectrum(self, data: Any, where: str) -> SpectralTable:
         """Version 3's sampled-frequency noise (its limits: :mod:`.descriptor_limits`)."""
         import base64
         import binascii
