@@ -451,7 +451,11 @@ def _make_class():
 
         def to_string(self) -> str:
             d = self.descriptor
-            per_channel = ", ".join(f"{len(c.noises)}/{len(c.cosines)}" for c in d.channels)
+            per_channel = ", ".join(
+                f"{len(c.noises)}/{len(c.cosines)}"
+                + ("" if c.spectrum is None else
+                   f" + sampled noise ({c.spectrum.side}x{c.spectrum.side} table)")
+                for c in d.channels)
             return (
                 f"GaborNoiseTexture[\n"
                 f"  filename = \"{self.cfg['filename']}\",\n"
