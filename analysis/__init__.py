@@ -10,6 +10,8 @@ paper's Figure 2; both take one :class:`AnalysisOptions`. One module per step:
 steps and ``pipeline`` the whole. The default ``method="spectral"`` replaces the
 relaxation by a joint fit of every noise to the whole spectrum: ``spectral_model`` (the
 closed-form spectrum of a descriptor), ``spectral_fit`` and ``spectral_descriptor``.
+``method="sampled"`` keeps only the cosines and fits one sampled-frequency noise per
+channel instead (``sampled_spectrum``; Galerne et al. 2012).
 """
 
 from .channel_analysis import ChannelAnalysis

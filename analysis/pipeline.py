@@ -8,14 +8,20 @@ Stages, each in its own module:
 3. ``cosine_waves``: one-bin peaks become cosines and leave the spectrum;
 4. ``quantize``: q nested levels of log power, their connected areas;
 5. ``ellipse_fit`` and ``blob_selection``: one or two ellipses per area, minimising the
-   XOR count, for the areas that stand for a spectral feature; ``residual_floor``: one
-   more noise for the energy outside every ellipse (``channel_analysis`` chains 2-5);
+   XOR count (``method="paper"``; the spectral method takes each area's moment ellipse,
+   without the search), for the areas that stand for a spectral feature;
+   ``residual_floor``: one more noise for the energy outside every ellipse
+   (``channel_analysis`` chains 2-5);
 6. ``ellipse_to_gabor``: area ellipse -> one-sigma blob -> Gabor noise;
 7. ``energy_weights`` then ``weight_relaxation``: weights from the energy under each
    ellipse, refined through the evaluator (``method="paper"``); or, by default,
    ``spectral_descriptor``: the ellipses become proposals and every parameter of every
    noise is fitted to the whole spectrum (``spectral_fit``);
 8. ``histogram_map``: H per channel from a synthesis through the evaluator.
+
+``method="sampled"`` keeps 1, 3 (the cosines) and 8 and replaces the rest by
+``sampled_spectrum``: one sampled-frequency noise per channel, fitted to the Welch
+spectrum of what the cosines leave.
 
 This module only orchestrates them; the parameters are one
 :class:`~mi_gabor.analysis.options.AnalysisOptions`.
