@@ -216,7 +216,7 @@ class SpectralGrid:
         for sel in (np.flatnonzero(small), np.flatnonzero(~small)):
             if not len(sel):
                 continue
-            if sel is not None and small[sel[0]]:
+            if small[sel[0]]:  # the windowed group (the first of the two)
                 lx, ly = int(hx[sel].max()), int(hy[sel].max())
                 jc = np.round((mx[sel] - self._x0) / self._dx).astype(int)
                 ic = np.round((my[sel] - self._y0) / self._dy).astype(int)
