@@ -112,11 +112,11 @@ class SpectralTable:
                            impulses_per_cell: int, exponent: float = 1.0) -> SpectralTable:
         """Quantize a non-negative half-plane table (any scale) to :attr:`levels`."""
         p = np.asarray(p, dtype=np.float64)
-        rows, cols = p.shape
-        side = cols
-        if (rows, cols) != half_plane_shape(side) or not np.all(np.isfinite(p)) or p.min() < 0:
+        side = p.shape[-1] if p.ndim else 0
+        if (p.shape != half_plane_shape(side) or side % 2 or not p.size
+                or not np.all(np.isfinite(p)) or p.min() < 0):
             raise MiGaborError(f"a spectral table must be finite, non-negative, of shape "
-                               f"(side/2 + 1, side); got shape {p.shape}.")
+                               f"(side/2 + 1, side) with an even side; got shape {p.shape}.")
         top = p.max()
         if not top > 0:
             raise MiGaborError("a spectral table must have at least one non-empty bin.")

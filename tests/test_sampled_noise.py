@@ -296,3 +296,11 @@ def test_levels_out_of_range_are_named_as_such():
     empty = replace(t, levels=(0,) * len(t.levels))
     with pytest.raises(MiGaborError, match="at least one non-empty bin"):
         check_limits(_descriptor(empty), "code")
+
+
+@pytest.mark.parametrize("shape", [(5,), (4, 7), (3, 3, 4), (1, 0), (3, 8)])
+def test_from_probabilities_refuses_what_is_not_a_half_plane(shape):
+    # Odd sides (4 x 7 is the half plane of 7) and non-2D arrays are refused in one
+    # sentence, not with a numpy error or a table that the format cannot hold.
+    with pytest.raises(MiGaborError, match=r"of shape \(side/2 \+ 1, side\) with an even side"):
+        SpectralTable.from_probabilities(np.ones(shape), 1.0, 0.1, 4)
