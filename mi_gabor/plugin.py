@@ -90,7 +90,9 @@ Procedural Gabor-noise texture (:monosp:`gabor_noise`)
      would leave, at about 1.3-1.6x the 16-spp render time. Default: 1 (fastest).
 
 Exposed parameters (``mi.traverse``): ``to_uv`` (``uv`` domain, as ``bitmap``'s; not
-differentiable), ``channel<i>.weight`` and ``channel<i>.frequency`` (differentiable).
+differentiable), ``channel<i>.weight`` and ``channel<i>.frequency`` (differentiable), one
+value per noise of the channel's sum (a sampled-spectrum channel's table is not exposed:
+its arrays are empty, or hold only its other noises).
 
 ``eval_1_grad`` (``bumpmap``) is the closed-form uv gradient of ``eval_1``, computed in the
 same loops as the value (about 1.3x the cost of ``eval_1``; ``mi-gabor bench --plugin``),
