@@ -184,7 +184,7 @@ def fit_ellipses(
     max_ellipses: int = 2,
     min_gain: float = DEFAULT_MIN_GAIN,
     symmetric: bool = False,
-    origin=(0.0, 0.0),
+    origin: tuple[float, float] = (0.0, 0.0),
 ) -> EllipseFit:
     """Fit one or two ellipses to a binary area by minimising the XOR pixel count.
 
@@ -244,7 +244,7 @@ def moment_ellipse(
     max_ellipses: int = 1,
     min_gain: float = DEFAULT_MIN_GAIN,
     symmetric: bool = False,
-    origin=(0.0, 0.0),
+    origin: tuple[float, float] = (0.0, 0.0),
 ) -> EllipseFit:
     """One ellipse with the area's second moments, without any search.
 
