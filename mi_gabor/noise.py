@@ -84,7 +84,8 @@ def pairs_per_lookup(impulses_per_cell: float, dim: int = 2) -> float:
     return (2 * k + 1) ** dim * impulses_per_cell / k**dim
 
 
-def unit_variance_scale(bandwidth: Any, frequency: Any, impulses_per_cell: Any, dim: int):
+def unit_variance_scale(bandwidth: Any, frequency: Any, impulses_per_cell: Any,
+                        dim: int) -> Any:
     """Factor that gives the noise unit variance (works on floats and Dr.Jit arrays).
 
     For a Poisson-like field of density ``lambda = N / r^D`` with weights of second

@@ -28,7 +28,8 @@ _WEIGHT_MOMENT2 = 1.0 / 3.0  # weights uniform in [-1, 1]
 _INV_2_24 = 1.0 / 16777216.0
 
 
-def unit_variance_scale(bandwidth: Any, frequency: Any, impulses_per_cell: Any, dim: int):
+def unit_variance_scale(bandwidth: Any, frequency: Any, impulses_per_cell: Any,
+                        dim: int) -> Any:
     """The original kernel's normalisation (``E[w^2] = 1/3``)."""
     a2 = bandwidth * bandwidth
     r = _noise.kernel_radius(bandwidth)
