@@ -78,6 +78,8 @@ POOL_SIDE = 48
 COARSE_SIDE = 32
 #: Starting one-sigma radius of a residual blob, bins.
 NEW_RADIUS_BINS = 1.5
+#: A residual blob closer than this many blocks (of the greedy grid) to the zero
+#: frequency becomes a centred (low-pass) noise.
 CENTRED_RADIUS = 1.5
 #: A new noise whose lobes overlap this much at 0 (``exp(-c^T C^-1 c / 2)``) is also
 #: tried as a centred one.
