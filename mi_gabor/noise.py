@@ -54,8 +54,10 @@ _WEIGHT_MOMENT2 = 1.0
 #: 12-20 % faster than the symbolic row loop, same bits. That path has one body per kind
 #: of noise (texture.py loops over noises symbolically), but with 2 impulses per
 #: sub-cell the bench descriptor's first call compiled 0.7 s longer (2.0-2.3 s against
-#: the 2 s target); the filtered and gradient paths unroll their noises, and unrolled
-#: rows there doubled the first render's compile. 0 turns it off.
+#: the 2 s target). The filtered path loops over its noises the same way and unrolls its
+#: rows under the same rule (``unroll_rows``; 16-spp plane -3 %, 1 spp -6 %, first cold
+#: render +0.1 s); the gradient path unrolls its noises, and keeps the row loop. 0 turns
+#: it off.
 UNROLL_ROWS_IMPULSES = 1
 
 _LCG_MUL = 1664525
@@ -145,6 +147,7 @@ def gabor_noise(
     gradient: bool = False,
     sampler: Any = None,
     radius_cells: Any = None,
+    unroll_rows: bool | None = None,
 ) -> Any:
     """One Gabor noise in D = len(y) dimensions, not normalised.
 
@@ -193,6 +196,12 @@ def gabor_noise(
         amplitude (Float), e.g. :meth:`mi_gabor.spectral_table.TableSampler.draw`;
         ``carrier`` must be None. The kernel is then
         ``amplitude exp(-pi a^2 |d|^2) cos(2 pi (F . d + phase))``.
+    unroll_rows : bool, optional
+        In 2D without gradient, unroll the rows of sub-cells when a sub-cell holds at
+        most :data:`UNROLL_ROWS_IMPULSES` impulses. Default: without ``envelope`` only.
+        A caller that traces this function once per kind of noise (inside its own
+        symbolic loop over noises) can afford it with an envelope too; one that traces
+        it once per noise should not (the kernel's compile time grows with the copies).
 
     Returns
     -------
@@ -373,13 +382,31 @@ def gabor_noise(
     width = dr.width(y[0])
     init = tuple(dr.zeros(Float, width) for _ in range(dim + 1)) if gradient else (
         dr.zeros(Float, width))
-    if (dim == 2 and envelope is None and not gradient and unrolled
+    if unroll_rows is None:
+        unroll_rows = envelope is None
+    if (dim == 2 and unroll_rows and not gradient and unrolled
             and n_max <= UNROLL_ROWS_IMPULSES):
-        acc = init
-        for c in range(n_rows):
-            _, acc = row_body(UInt32(c), acc)
-        # Without the loop's mask, lanes outside ``active`` computed too: they return 0.
-        acc = dr.select(active, acc, 0.0)
+        if envelope is None:
+            acc = init
+            for c in range(n_rows):
+                _, acc = row_body(UInt32(c), acc)
+            # Without the loop's mask, lanes outside ``active`` computed too: they return 0.
+            acc = dr.select(active, acc, 0.0)
+        else:
+            # A filtered noise is often inactive on whole packets (faded out by a large
+            # footprint): a loop of at most one iteration lets those packets skip it.
+            def once_body(c, acc):
+                for c_ in range(n_rows):
+                    _, acc = row_body(UInt32(c_), acc)
+                return c + 1, acc
+
+            _, acc = dr.while_loop(
+                state=(UInt32(0), init),
+                cond=lambda c, acc: (c < 1) & active,
+                body=once_body,
+                labels=("once", "acc"),
+                max_iterations=-1,
+            )
     else:
         _, acc = dr.while_loop(
             state=(UInt32(0), init),

@@ -290,7 +290,6 @@ class ProceduralTexture:
         Float = type(X[0])
         UInt32 = dr.uint32_array_t(Float)
         backend = dr.backend_v(X[0])
-        fdim = min(dim, 3)  # footprints are spatial
         if footprint is not None:
             footprint = [list(f) for f in footprint]
             if any(len(f) != dim for f in footprint):
@@ -308,7 +307,11 @@ class ProceduralTexture:
                 if footprint is not None:
                     total, removed_sampled = total
                     removed_var = removed_var + removed_sampled
-            for k in range(0 if plain else arr.n_noises):
+            if footprint is not None:
+                total, removed_var, evaluated = self._filtered_noises(
+                    arr, X, footprint, active, total, removed_var, evaluated)
+            # The gradient path (no footprint, ``grads``) unrolls its noises.
+            for k in range(arr.n_noises if footprint is None and grads is not None else 0):
                 nz = _NoiseAt(arr, UInt32(k), Float, self.depth_axis)
                 w, a, seed, ca, sa = nz.weight, nz.bandwidth, nz.seed, nz.cos_a, nz.sin_a
                 sx, sy, s_extra = nz.scale_x, nz.scale_y, nz.scale_extra
@@ -318,42 +321,12 @@ class ProceduralTexture:
                 # lets gabor_noise unroll the impulse loop.
                 n_imp = arr.counts[k]
                 norm = nz.norm(dim)
-                if footprint is None:
-                    g, gy = _noise.gabor_noise(y, a, carrier, n_imp, seed, active,
-                                               gradient=True)
-                    total = dr.fma(w * norm, g, total)
-                    # d/dX = (S R(alpha))^T d/dy, the extra axes scaled like the chosen one
-                    gx = [sx * ca * gy[0] + sy * sa * gy[1], sy * ca * gy[1] - sx * sa * gy[0]]
-                    gx += [s_extra * gi for gi in gy[2:]]
-                    grad = [dr.fma(w * norm, gi, acc) for gi, acc in zip(gx, grad)]
-                    continue
-                sigma = _filtering.covariance([nz.to_noise(fj)[:fdim] for fj in footprint], fdim)
-                q, mu, amp, kept = _filtering.filtered_kernel(
-                    a, None if carrier is None else carrier[:fdim], sigma, fdim
-                )
-                if dim == 4:  # time is not filtered: the unfiltered envelope along it
-                    q = [*q[:3], Float(0.0), *q[3:5], Float(0.0), *q[5:], Float(0.0)]
-                    q.append(math.pi * a * a)
-                    if mu is not None:
-                        mu = [*mu, Float(0.0)]
-                # Truncated farther than unfiltered: a widened kernel cut at the
-                # unfiltered radius misses impulses and is not the footprint's average.
-                reach, scale = None, 1.0
-                if self.filter_radius > 1.0:
-                    reach = _filtering.reach(sigma, a, fdim, self.filter_radius)
-                    scale = Float(reach) * (1.0 / _noise.SUBDIVISION[dim])
-                kept = kept * _filtering.truncation_kept(_filtering.sym_det(q, dim), a, dim,
-                                                         scale)
-                weight = _filtering.fade(kept)
-                live = (weight > 0.0) & active
-                g = _noise.gabor_noise(y, a, mu, n_imp, seed, live, envelope=q,
-                                       radius_cells=reach)
-                # Selects, not products: a footprint too large for float32 makes amp and
-                # kept inf * 0 = NaN on lanes that drop the noise anyway.
-                total = dr.fma(dr.select(live, w * norm * amp * weight, 0.0), g, total)
-                kept_eval = dr.select(live, weight * weight * dr.minimum(kept, 1.0), 0.0)
-                removed_var = dr.fma(w * w, 1.0 - kept_eval, removed_var)
-                evaluated = evaluated + dr.select(live, 1.0, 0.0)
+                g, gy = _noise.gabor_noise(y, a, carrier, n_imp, seed, active, gradient=True)
+                total = dr.fma(w * norm, g, total)
+                # d/dX = (S R(alpha))^T d/dy, the extra axes scaled like the chosen one
+                gx = [sx * ca * gy[0] + sy * sa * gy[1], sy * ca * gy[1] - sx * sa * gy[0]]
+                gx += [s_extra * gi for gi in gy[2:]]
+                grad = [dr.fma(w * norm, gi, acc) for gi, acc in zip(gx, grad)]
             for j in range(arr.n_cosines):
                 idx = UInt32(j)
                 amp = dr.gather(Float, arr.cos_amplitude, idx)
@@ -382,36 +355,110 @@ class ProceduralTexture:
     def _unfiltered_noises(self, arr: _ChannelArrays, X: Sequence[Any], active: Any,
                            total: Any) -> Any:
         """``total + sum_k w_k G_k`` over the channel's noises, point-sampled."""
-        UInt32 = dr.uint32_array_t(type(X[0]))
-        # Noises of one kind (Gaussian or not, impulse count) share one symbolic loop over
-        # their indices: the kernel, and its compile time, do not grow with the number of
-        # noises, and descriptors of other noise counts reuse it.
+        def add(idx, gaussian, n_imp, unrolled, total):
+            return (self._add_noise(arr, idx, X, gaussian, n_imp, active, total),)
+
+        return self._loop_noises(arr, active, add, (total,), type(X[0]))[0]
+
+    def _noise_groups(self, arr: _ChannelArrays) -> tuple[bool, dict[tuple[bool, int], list[int]]]:
+        """The channel's noises by kind (Gaussian or not, impulse count), and whether
+        they are unrolled (one copy each in the kernel) rather than looped over."""
         groups: dict[tuple[bool, int], list[int]] = {}
         for k in range(arr.n_noises):
             groups.setdefault((arr.zero_frequency[k], arr.counts[k]), []).append(k)
         # Reverse-mode derivatives through such a loop need Dr.Jit's general (taped) loop
         # differentiation: with derivatives enabled, the noises stay unrolled.
         unrolled = not SYMBOLIC_NOISES or dr.grad_enabled(arr.weight, arr.frequency)
+        return unrolled, groups
+
+    def _loop_noises(self, arr: _ChannelArrays, active: Any, add: Callable[..., Any],
+                     state: tuple[Any, ...], Float: Any) -> tuple[Any, ...]:
+        """``state = add(k, gaussian, n_imp, unrolled, *state)`` over the channel's
+        noises ``k`` (UInt32): noises of one kind share one symbolic loop over their
+        indices, so that the kernel, and its compile time, do not grow with the number
+        of noises, and descriptors of other noise counts reuse it."""
+        UInt32 = dr.uint32_array_t(Float)
+        unrolled, groups = self._noise_groups(arr)
         for (gaussian, n_imp), ks in groups.items():
             if unrolled:
                 for k in ks:
-                    total = self._add_noise(arr, UInt32(k), X, gaussian, n_imp, active, total)
+                    state = add(UInt32(k), gaussian, n_imp, True, *state)
                 continue
             index = _opaque(UInt32, ks, np.uint32)
             n = dr.opaque(UInt32, len(ks))
 
-            def body(i, total, index=index, gaussian=gaussian, n_imp=n_imp):
+            def body(i, state, index=index, gaussian=gaussian, n_imp=n_imp):
                 k = dr.gather(UInt32, index, i)
-                return i + 1, self._add_noise(arr, k, X, gaussian, n_imp, active, total)
+                return i + 1, add(k, gaussian, n_imp, False, *state)
 
-            _, total = dr.while_loop(
-                state=(UInt32(0), total),
-                cond=lambda i, total, n=n: (i < n) & active,
+            _, state = dr.while_loop(
+                state=(UInt32(0), tuple(state)),
+                cond=lambda i, state, n=n: (i < n) & active,
                 body=body,
-                labels=("noise", "total"),
+                labels=("noise", "state"),
                 max_iterations=-1,
             )
-        return total
+        return tuple(state)
+
+    def _filtered_noises(self, arr: _ChannelArrays, X: Sequence[Any], footprint: Any,
+                         active: Any, total: Any, removed_var: Any, evaluated: Any):
+        """``(total, removed_var, evaluated)`` plus the channel's noises filtered by the
+        footprint: the sum, the variance the footprint removed, the noises evaluated."""
+        Float = type(X[0])
+        width = dr.width(X[0])
+        # Loop state of the points' width (literals of width 1 would change width in it).
+        state = tuple(v + dr.zeros(Float, width) for v in (total, removed_var, evaluated))
+
+        def add(idx, gaussian, n_imp, unrolled, total, removed_var, evaluated):
+            return self._add_filtered_noise(arr, idx, X, footprint, gaussian, n_imp,
+                                            not unrolled, active, total, removed_var,
+                                            evaluated)
+
+        return self._loop_noises(arr, active, add, state, Float)
+
+    def _add_filtered_noise(self, arr: _ChannelArrays, idx: Any, X: Sequence[Any],
+                            footprint: Any, gaussian: bool, n_imp: int, unroll_rows: bool,
+                            active: Any, total: Any, removed_var: Any, evaluated: Any):
+        """One noise (index ``idx``, UInt32) filtered by the footprint, added to
+        ``(total, removed_var, evaluated)``. A noise whose kept variance is negligible is
+        skipped (faded out) on the lanes where it is."""
+        Float = type(X[0])
+        dim = len(X)
+        fdim = min(dim, 3)
+        nz = _NoiseAt(arr, idx, Float, self.depth_axis)
+        w, a, seed = nz.weight, nz.bandwidth, nz.seed
+        y = nz.to_noise(X)
+        carrier = nz.carrier(gaussian, dim)
+        norm = nz.norm(dim)
+        sigma = _filtering.covariance([nz.to_noise(fj)[:fdim] for fj in footprint], fdim)
+        q, mu, amp, kept = _filtering.filtered_kernel(
+            a, None if carrier is None else carrier[:fdim], sigma, fdim
+        )
+        if dim == 4:  # time is not filtered: the unfiltered envelope along it
+            q = [*q[:3], Float(0.0), *q[3:5], Float(0.0), *q[5:], Float(0.0)]
+            q.append(math.pi * a * a)
+            if mu is not None:
+                mu = [*mu, Float(0.0)]
+        # Truncated farther than unfiltered: a widened kernel cut at the
+        # unfiltered radius misses impulses and is not the footprint's average.
+        reach, scale = None, 1.0
+        if self.filter_radius > 1.0:
+            reach = _filtering.reach(sigma, a, fdim, self.filter_radius)
+            scale = Float(reach) * (1.0 / _noise.SUBDIVISION[dim])
+        kept = kept * _filtering.truncation_kept(_filtering.sym_det(q, dim), a, dim, scale)
+        weight = _filtering.fade(kept)
+        live = (weight > 0.0) & active
+        # The impulse count is structure (not a traversed parameter): a Python int lets
+        # gabor_noise unroll the impulse loop (and, inside the loop over noises, its rows).
+        g = _noise.gabor_noise(y, a, mu, n_imp, seed, live, envelope=q, radius_cells=reach,
+                               unroll_rows=unroll_rows)
+        # Selects, not products: a footprint too large for float32 makes amp and
+        # kept inf * 0 = NaN on lanes that drop the noise anyway.
+        total = dr.fma(dr.select(live, w * norm * amp * weight, 0.0), g, total)
+        kept_eval = dr.select(live, weight * weight * dr.minimum(kept, 1.0), 0.0)
+        removed_var = dr.fma(w * w, 1.0 - kept_eval, removed_var)
+        evaluated = evaluated + dr.select(live, 1.0, 0.0)
+        return total, removed_var, evaluated
 
     def _sampled_noise(self, arr: _ChannelArrays, X: Sequence[Any], footprint: Any,
                        active: Any, total: Any, grad: list[Any], grads: Any) -> Any:
