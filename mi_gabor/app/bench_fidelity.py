@@ -1,10 +1,11 @@
 """``mi-gabor bench --fidelity``: the fidelity targets of the analysis, measured.
 
 On every bundled example (the six of Figure 3 among them), at 256^2 and seed 0: the
-default (``spectral``) and the ``paper`` analysis, each synthesized through the
-evaluator, against random-phase noise of the example (the model's ceiling: a Gaussian
-field with the example's exact spectrum), with the metrics of
-:func:`mi_gabor.comparisons.metrics.compare`. Printed per texture, then the targets:
+default (``spectral``), the ``paper`` and the ``sampled`` analysis, each synthesized
+through the evaluator, against random-phase noise of the example (the model's ceiling: a
+Gaussian field with the example's exact spectrum), with the metrics of
+:func:`mi_gabor.comparisons.metrics.compare`. Printed per texture, then the targets (for
+``spectral``, and the same targets for ``sampled``, ``targets_sampled``):
 
 - median log-spectrum distance and spectrum TV within 10 % of random phase's; ours at
   or below random phase on log-spectrum distance on at least 4 of the 6 Figure 3

@@ -606,7 +606,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--no-render", action="store_true", help="skip the render benchmark")
     s.add_argument("--fidelity", action="store_true",
                    help="the analysis's fidelity targets on every bundled example at 256^2: "
-                        "spectral and paper methods against random phase (a few minutes)")
+                        "spectral, paper and sampled methods against random phase (a few minutes)")
     s.add_argument("--filtering", action="store_true",
                    help="footprint filtering figures instead (plane and solid, 512^2, minutes)")
     s.add_argument("--memory", action="store_true",
