@@ -81,7 +81,7 @@ def blur_kernel(side: int, blur_bins: float) -> np.ndarray:
     """
     n = side * _OVERSAMPLE
     nu = np.fft.fftfreq(n, 1.0 / side)  # bins, periodic over side
-    # |DTFT of the periodic Hann window|^2 at nu bins (from its three DFT coefficients)
+    # |DTFT of the periodic Hann window|^2 at nu bins (summed over its side samples)
     k = np.arange(side)
     hann = 0.5 - 0.5 * np.cos(2 * np.pi * k / side)
     dtft = np.exp(-2j * np.pi * np.outer(nu / side, k)) @ hann
