@@ -84,11 +84,11 @@ def _make_class():
             included)."""
             import mitsuba as mi
 
-            if self.emitters == "one":
+            emitters = scene.emitters()
+            if self.emitters == "one" or not emitters:
                 ds, w = scene.sample_emitter_direction(si, sampler.next_2d(), True, active)
                 return mi.Spectrum(0.0), ds, w
             L = mi.Spectrum(0.0)
-            emitters = scene.emitters()
             for em in emitters[1:]:
                 ds, w = em.sample_direction(si, sampler.next_2d(), active)
                 ok = active & (ds.pdf != 0.0)
@@ -102,10 +102,13 @@ def _make_class():
             return L, ds, dr.select(ok, w, 0.0)
 
         def _emitter_pdf(self, scene, ref, ds, active):
-            # The density of the direction under next-event estimation: with every
-            # emitter sampled there is no selection probability (Mitsuba's is uniform).
-            pdf = scene.pdf_emitter_direction(ref, ds, active)
-            return pdf * len(scene.emitters()) if self.emitters == "all" else pdf
+            # The density of the direction under next-event estimation. With every
+            # emitter sampled there is no selection probability: the emitter's own
+            # density (the scene's divides by the selection probability, which is not
+            # uniform when an emitter has a sampling_weight).
+            if self.emitters == "all" and scene.emitters():
+                return ds.emitter.pdf_direction(ref, ds, active)
+            return scene.pdf_emitter_direction(ref, ds, active)
 
         @dr.syntax
         def sample(self, scene, sampler, ray, medium=None, active=True):

@@ -13,7 +13,14 @@ import mi_gabor
 ALBEDO, SKY, SUN = 0.5, 0.6, 2.0
 
 
-def _lit_plane(emitters: str, spp: int, res: int = 24):
+_LIGHTS = """<emitter type="constant"><rgb name="radiance" value="{SKY}"/>
+    <float name="sampling_weight" value="{W}"/></emitter>
+  <emitter type="directional"><vector name="direction" value="0,-1,0"/>
+    <rgb name="irradiance" value="{SUN}"/></emitter>"""
+
+
+def _lit_plane(emitters: str, spp: int, res: int = 24, sky_weight: float = 1.0,
+               lights: bool = True):
     # A diffuse plane under a constant sky and a vertical sun, seen from above at an
     # angle: every point sees the whole sky, so its radiance is exactly
     # albedo * (sky + sun / pi).
@@ -27,9 +34,7 @@ def _lit_plane(emitters: str, spp: int, res: int = 24):
       <rfilter type="box"/></film>
     <sampler type="independent"><integer name="sample_count" value="{spp}"/></sampler>
   </sensor>
-  <emitter type="constant"><rgb name="radiance" value="{SKY}"/></emitter>
-  <emitter type="directional"><vector name="direction" value="0,-1,0"/>
-    <rgb name="irradiance" value="{SUN}"/></emitter>
+  {_LIGHTS.format(SKY=SKY, SUN=SUN, W=sky_weight) if lights else ""}
   <shape type="rectangle">
     <transform name="to_world"><rotate x="1" angle="-90"/><scale value="1000"/></transform>
     <bsdf type="diffuse"><rgb name="reflectance" value="{ALBEDO}"/></bsdf>
@@ -57,3 +62,19 @@ def test_rejects_an_unknown_emitter_mode():
     mi_gabor.register()
     with pytest.raises(Exception, match="path_footprint: parameter 'emitters' must be one of"):
         _lit_plane("some", 1)
+
+
+def test_every_emitter_with_unequal_sampling_weights_is_unbiased():
+    # Mitsuba picks emitters in proportion to their sampling_weight: MIS under
+    # emitters=all must use each emitter's own density, not the scene's times n
+    # (that was 5.6 % low with the sky's weight 3).
+    mi_gabor.register()
+    exact = ALBEDO * (SKY + SUN / math.pi)
+    mean = np.asarray(mi.render(_lit_plane("all", 64, sky_weight=3.0), seed=4))[..., 0].mean()
+    assert mean == pytest.approx(exact, rel=0.01)
+
+
+def test_every_emitter_without_emitters_renders_black():
+    mi_gabor.register()
+    img = np.asarray(mi.render(_lit_plane("all", 1, lights=False), seed=0))
+    assert np.all(img == 0.0)
