@@ -161,6 +161,10 @@ class ProceduralTexture:
         #: Largest truncation radius of a filtered kernel, in unfiltered radii (1: the
         #: unfiltered radius; see :func:`mi_gabor.filtering.reach`).
         self.filter_radius = 1.0
+        #: Unroll the point-sampled noises' rows of sub-cells (where
+        #: :data:`mi_gabor.noise.UNROLL_ROWS_IMPULSES` allows): a faster kernel that
+        #: takes longer to compile. :func:`synthesize` turns it off for small grids.
+        self.unroll_rows = True
         self._packed: dict[Any, list[_ChannelArrays]] = {}
         self._color: dict[Any, tuple[Any, Any]] = {}
         self._prefilter: dict[Any, list[tuple[Any, float]]] = {}
@@ -521,7 +525,8 @@ class ProceduralTexture:
         carrier = nz.carrier(gaussian, len(X))
         # The impulse count is structure (not a traversed parameter): a Python int lets
         # gabor_noise unroll the impulse loop.
-        g = _noise.gabor_noise(y, nz.bandwidth, carrier, n_imp, nz.seed, active)
+        g = _noise.gabor_noise(y, nz.bandwidth, carrier, n_imp, nz.seed, active,
+                               unroll_rows=self.unroll_rows)
         return dr.fma(nz.weight * nz.norm(len(X)), g, total)
 
     def channels(
@@ -746,6 +751,10 @@ def zoom_footprint(zoom: float, dim: int = 2) -> list[list[float]] | None:
     return [[sd if i == k else 0.0 for i in range(dim)] for k in range(2)]
 
 
+#: :func:`synthesize` unrolls the rows of sub-cells from this many points (see there).
+UNROLL_ROWS_MIN_POINTS = 1 << 21
+
+
 def synthesize(
     descriptor: Descriptor | ProceduralTexture,
     width: int,
@@ -808,6 +817,10 @@ def synthesize(
         tex = descriptor
     else:
         tex = ProceduralTexture(descriptor, seed=seed)
+        # Unrolled rows compile ~0.27 s longer (carpet, cold cache) for 12-20 % less
+        # evaluation time: worth it from about 2^21 points (the analysis's H evaluates
+        # 2^16; with the loop its cold run is 0.27 s shorter, its warm one 0.01 s longer).
+        tex.unroll_rows = int(width) * int(height) >= UNROLL_ROWS_MIN_POINTS
     if int(width) < 1 or int(height) < 1:
         raise MiGaborError(f"size must be at least 1x1 pixels, got {width}x{height}.")
     if not (zoom > 0 and math.isfinite(zoom)):

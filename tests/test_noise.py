@@ -350,3 +350,21 @@ def test_python_twin_of_the_hash_gives_the_same_bits():
     assert [int(v) for v in got] == [hash_u32_int(x) for x in xs]
     assert len(set(hash_u32_int(x) for x in range(1000))) == 1000  # a bijection
     assert hash_u32_int(2**32 + 5) == hash_u32_int(5)  # taken modulo 2^32
+
+
+def test_unrolled_rows_give_the_same_texture():
+    # synthesize keeps the rows of sub-cells in a loop below UNROLL_ROWS_MIN_POINTS (a
+    # shorter compile) and the plugin unrolls them: both must be the same texture.
+    from mi_gabor import scenes
+    from mi_gabor.descriptor import Descriptor
+    from mi_gabor.texture import UNROLL_ROWS_MIN_POINTS, ProceduralTexture, synthesize
+
+    d = Descriptor.load(scenes.descriptor("wood"))
+    assert {n.impulses_per_cell for c in d.channels for n in c.noises} == {4}
+    assert 96 * 96 < UNROLL_ROWS_MIN_POINTS
+    looped = synthesize(d, 96, 96, stage="noise")
+    tex = ProceduralTexture(d)
+    assert tex.unroll_rows
+    unrolled = synthesize(tex, 96, 96, stage="noise")
+    np.testing.assert_allclose(unrolled, looped, atol=1e-6)
+    assert looped[..., 0].std() > 0.02  # not a flat image
