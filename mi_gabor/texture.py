@@ -752,7 +752,7 @@ def zoom_footprint(zoom: float, dim: int = 2) -> list[list[float]] | None:
 
 
 #: :func:`synthesize` unrolls the rows of sub-cells from this many points (see there).
-UNROLL_ROWS_MIN_POINTS = 1 << 21
+UNROLL_ROWS_MIN_POINTS = 1 << 18
 
 
 def synthesize(
@@ -817,9 +817,10 @@ def synthesize(
         tex = descriptor
     else:
         tex = ProceduralTexture(descriptor, seed=seed)
-        # Unrolled rows compile ~0.27 s longer (carpet, cold cache) for 12-20 % less
-        # evaluation time: worth it from about 2^21 points (the analysis's H evaluates
-        # 2^16; with the loop its cold run is 0.27 s shorter, its warm one 0.01 s longer).
+        # Unrolled rows compile ~0.27 s longer (carpet, empty kernel cache) for 12-20 %
+        # less evaluation time (~0.15 s per 2^20 points). The analysis's H evaluates
+        # 2^16 points: with the loop its cold run is 0.27 s shorter and a warm one 0.01 s
+        # longer. From 512^2 on, rows are unrolled (kernels are usually cached by then).
         tex.unroll_rows = int(width) * int(height) >= UNROLL_ROWS_MIN_POINTS
     if int(width) < 1 or int(height) < 1:
         raise MiGaborError(f"size must be at least 1x1 pixels, got {width}x{height}.")

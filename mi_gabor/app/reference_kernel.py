@@ -39,9 +39,11 @@ def unit_variance_scale(bandwidth: Any, frequency: Any, impulses_per_cell: Any,
 
 
 def gabor_noise(y: Sequence[Any], bandwidth: Any, carrier: Sequence[Any] | None,
-                impulses_per_cell: Any, seed: Any, active: Any = True) -> Any:
+                impulses_per_cell: Any, seed: Any, active: Any = True,
+                unroll_rows: bool | None = None) -> Any:
     """The original point-sampled kernel (same arguments as :func:`mi_gabor.noise.gabor_noise`
-    without ``envelope`` and ``gradient``)."""
+    without ``envelope`` and ``gradient``; ``unroll_rows`` is accepted and ignored: the
+    original had no rows of sub-cells)."""
     Float = type(y[0])
     UInt32 = dr.uint32_array_t(Float)
     Int32 = dr.int32_array_t(Float)
