@@ -257,6 +257,11 @@ class Descriptor:
     def n_noises(self) -> int:
         return sum(len(c.noises) for c in self.channels)
 
+    def n_sampled(self) -> int:
+        """Sampled-frequency noises (channels with a spectral table), apart from
+        :meth:`n_noises`."""
+        return sum(c.spectrum is not None for c in self.channels)
+
     def n_cosines(self) -> int:
         return sum(len(c.cosines) for c in self.channels)
 

@@ -159,3 +159,21 @@ def test_two_examples_with_one_name_are_refused(tmp_path):
     found = batch.collect_examples([tmp_path / "x", tmp_path / "y"])
     with pytest.raises(MiGaborError, match="same descriptor"):
         batch.plan(found, tmp_path / "o")
+
+
+def test_the_summary_and_info_count_sampled_noises(tmp_path, capsys):
+    # A sampled descriptor has no noises in the sum: its channels' sampled noises are
+    # counted apart (it looked empty: "noises 0").
+    src = tmp_path / "a.png"
+    write_image(src, smooth_texture((48, 48), 2.0, seed=5))
+    write_image(tmp_path / "b.png", smooth_texture((48, 48), 3.0, seed=6))
+    out = tmp_path / "out"
+    assert main(["analyze", str(src), str(tmp_path / "b.png"), "-o", str(out),
+                 "--jobs", "1", "--method", "sampled"]) == 0
+    row = {r["example"].rsplit("/", 1)[-1]: r for r in _rows(out / "summary.csv")}["a.png"]
+    d = Descriptor.load(out / "a.json")
+    assert int(row["sampled_noises"]) == d.n_sampled() == d.n_channels >= 1
+    assert int(row["noises"]) == d.n_noises()
+    capsys.readouterr()
+    assert main(["info", str(out / "a.json")]) == 0
+    assert f"+ {d.n_sampled()} sampled" in capsys.readouterr().out

@@ -34,7 +34,7 @@ CONNECT_TIMEOUT = 10.0
 
 #: Columns of ``summary.csv``.
 SUMMARY_FIELDS = ("example", "descriptor", "status", "error", "seconds", "channels", "noises",
-                  "cosines", "file_bytes", "evaluator_bytes")
+                  "sampled_noises", "cosines", "file_bytes", "evaluator_bytes")
 
 
 @dataclass(frozen=True)
@@ -118,8 +118,9 @@ def analyze_task(task: Task) -> dict[str, Any]:
             dr.set_thread_count(before)
         text = d.to_json(task.indent) + "\n"
         row.update(status="ok", error="", channels=d.n_channels, noises=d.n_noises(),
-                   cosines=d.n_cosines(), file_bytes=len(text.encode()),
-                   evaluator_bytes=d.nbytes()["total"], json=text)
+                   sampled_noises=d.n_sampled(), cosines=d.n_cosines(),
+                   file_bytes=len(text.encode()), evaluator_bytes=d.nbytes()["total"],
+                   json=text)
     except MiGaborError as e:
         row.update(status="error", error=str(e))
     except MemoryError:

@@ -63,7 +63,9 @@ def describe(d, source: str = "", file_bytes: int | None = None) -> str:
         f"descriptor {source} (format version {d.version}, seed {d.seed})",
         f"example    {_printable(ex.name) or '?'}: {ex.width}x{ex.height}, "
         f"{'gray' if ex.channels == 1 else 'RGB'}",
-        f"channels   {d.n_channels}  noises {d.n_noises()}  cosines {d.n_cosines()}",
+        f"channels   {d.n_channels}  noises {d.n_noises()}"
+        + (f" + {d.n_sampled()} sampled" if d.n_sampled() else "")
+        + f"  cosines {d.n_cosines()}",
     ]
     for i, ch in enumerate(d.channels):
         lines.append(f"  channel {i}: {len(ch.noises)} noises, {len(ch.cosines)} cosines, "
