@@ -217,18 +217,12 @@ def truncation_kept(envelope_det: Any, bandwidth: Any, dim: int,
 
 def _ball_fraction(x: Any, dim: int) -> Any:
     # P(chi^2_D <= 2x): share of exp(-b |d|^2)'s integral inside |d|^2 < x / b.
-    if isinstance(x, float):
-        e = math.exp(-x)
-        if dim == 2:
-            return 1.0 - e
-        if dim == 3:
-            return math.erf(math.sqrt(x)) - 2.0 * math.sqrt(x / math.pi) * e
-        return 1.0 - (1.0 + x) * e
-    e = dr.exp(-x)
+    lib = math if isinstance(x, float) else dr
+    e = lib.exp(-x)
     if dim == 2:
         return 1.0 - e
     if dim == 3:
-        return dr.erf(dr.sqrt(x)) - 2.0 * dr.sqrt(x / math.pi) * e
+        return lib.erf(lib.sqrt(x)) - 2.0 * lib.sqrt(x / math.pi) * e
     return 1.0 - (1.0 + x) * e
 
 

@@ -171,11 +171,14 @@ class ProceduralTexture:
 
     # ------------------------------------------------------------------ packing
 
-    def _noise_seeds(self, channel: int, n: int) -> list[int]:
+    def _noise_seed(self, channel: int, k: int) -> int:
         # Distinct, well-mixed seeds per (texture seed, channel, noise); computed in
         # Python so they are identical on every backend.
         mix = _noise.hash_u32_int
-        return [mix(self.seed ^ mix(0x9E3779B9 * (channel * 4096 + k + 1))) for k in range(n)]
+        return mix(self.seed ^ mix(0x9E3779B9 * (channel * 4096 + k + 1)))
+
+    def _noise_seeds(self, channel: int, n: int) -> list[int]:
+        return [self._noise_seed(channel, k) for k in range(n)]
 
     def _arrays(self, backend: Any) -> list[_ChannelArrays]:
         if backend not in self._packed:
@@ -217,7 +220,7 @@ class ProceduralTexture:
                     table=ch.spectrum,
                     table_words=None if ch.spectrum is None else _spectral_table.pack(
                         ch.spectrum, m),
-                    table_seed=self._noise_seeds(ci, 4096)[-1],
+                    table_seed=self._noise_seed(ci, 4095),  # the last noise slot of the channel
                 )
             )
         return out
