@@ -110,3 +110,23 @@ def smooth_texture(shape: tuple[int, ...], sigma: float, seed: int) -> np.ndarra
     out = np.real(np.fft.ifft2(np.fft.fft2(noise, axes=(0, 1)) * g, axes=(0, 1)))
     lo, hi = out.min(axis=(0, 1)), out.max(axis=(0, 1))
     return (out - lo) / (hi - lo)
+
+
+def border_jumps(tex, side: float):
+    """Jumps of ``tex``'s noise sum across 400 random vertical cell borders ``x = k side``
+    and across 400 random lines inside cells, each over ``x +- 1e-3``: a grid-dependent
+    sum jumps at every border by the kernel's tail (~1e-2), a smooth one changes by
+    ``|dv/dx| 2e-3`` (~1e-3) there as anywhere. Returns (at_border, elsewhere)."""
+    import drjit.llvm.ad as m
+
+    rng = np.random.default_rng(0)
+    k = rng.integers(-50, 50, 400)
+    y = rng.uniform(0, 100, 400)
+    eps = 1e-3
+
+    def jumps(x):
+        lo = tex.noise_sum([m.Float(x - eps), m.Float(y)])[0]
+        hi = tex.noise_sum([m.Float(x + eps), m.Float(y)])[0]
+        return np.abs(np.asarray(hi) - np.asarray(lo))
+
+    return jumps(k * side), jumps(k * side + rng.uniform(0.2, 0.8, 400) * side)

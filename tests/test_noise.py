@@ -16,7 +16,7 @@ from mi_gabor.measure import hann_periodogram
 from mi_gabor.noise import kernel_radius
 from mi_gabor.texture import ProceduralTexture, synthesize
 
-from .helpers import anisotropic_noise, blob_moments, gray_descriptor
+from .helpers import anisotropic_noise, blob_moments, border_jumps, gray_descriptor
 
 SIZE = 512
 
@@ -95,20 +95,7 @@ def test_no_seams_at_cell_borders():
     n = GaborNoise(1.0, 0.05, 0.7, (1.0, 1.0), 0.0, a, 8)
     tex = ProceduralTexture(gray_descriptor([n]))
     r = kernel_radius(a)
-    import drjit.llvm.ad as m
-
-    rng = np.random.default_rng(0)
-    k = rng.integers(-50, 50, 400)
-    y = rng.uniform(0, 100, 400)
-    eps = 1e-3
-
-    def jumps(x):
-        lo = tex.noise_sum([m.Float(x - eps), m.Float(y)])[0]
-        hi = tex.noise_sum([m.Float(x + eps), m.Float(y)])[0]
-        return np.abs(np.asarray(hi) - np.asarray(lo))
-
-    at_border = jumps(k * r)
-    elsewhere = jumps(k * r + rng.uniform(0.2, 0.8, 400) * r)
+    at_border, elsewhere = border_jumps(tex, r)
     # A grid-dependent sum would jump at every border by the kernel's tail (~1e-2);
     # a smooth one changes by |dv/dx| * 2 eps (~1e-3) there as anywhere.
     assert np.median(at_border) < 2.0 * np.median(elsewhere) + 1e-4

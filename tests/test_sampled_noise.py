@@ -94,25 +94,14 @@ def test_alias_words_reproduce_the_probabilities():
 
 
 def test_no_seams_at_cell_borders():
-    import drjit.llvm.ad as m
-
     from mi_gabor.noise import kernel_radius
+
+    from .helpers import border_jumps
 
     t = _table({(5, 2): 0.5, (-3, 4): 0.5})
     tex = ProceduralTexture(_descriptor(t))
     side = kernel_radius(t.bandwidth) / 2.0  # the 2D sub-cell side
-    rng = np.random.default_rng(0)
-    k = rng.integers(-50, 50, 400)
-    y = rng.uniform(0, 100, 400)
-    eps = 1e-3
-
-    def jumps(x):
-        lo = tex.noise_sum([m.Float(x - eps), m.Float(y)])[0]
-        hi = tex.noise_sum([m.Float(x + eps), m.Float(y)])[0]
-        return np.abs(np.asarray(hi) - np.asarray(lo))
-
-    at_border = jumps(k * side)
-    elsewhere = jumps(k * side + rng.uniform(0.2, 0.8, 400) * side)
+    at_border, elsewhere = border_jumps(tex, side)
     assert np.median(at_border) < 2.0 * np.median(elsewhere) + 1e-4
     assert np.percentile(at_border, 90) < 3.0 * np.percentile(elsewhere, 90) + 1e-4
 
