@@ -14,10 +14,12 @@ With ``emitters = all``, next-event estimation samples every emitter at every ve
 (one direction and one shadow ray each) instead of one emitter chosen at random: the
 choice of emitter is then no longer a source of noise (on ``scenes/plane.xml``, sun and
 sky, the 1-spp error of a constant-reflectance plane falls from 0.144 to 0.051, 24 % to
-8 % of its mean), at the cost of one more BSDF evaluation per extra emitter. A Python
-texture is evaluated again in each of them: BSDF calls are separate virtual calls, whose
-arguments are fresh variables, so a texture's per-interaction cache cannot see that the
-interaction is the same.
+8 % of its mean), at the cost of one more shadow ray and BSDF evaluation per extra
+emitter. All BSDF work of a vertex (every emitter's ``eval_pdf`` and the
+``eval_pdf_sample``) is one virtual call (``dr.dispatch``): inside it the interaction is
+one set of variables, so a texture's per-interaction cache evaluates a Python texture once
+per vertex, not once per emitter (separate calls hand it fresh copies; that cost 1.55x the
+16-spp render time of ``one`` on that scene, now 1.02x; same image to 4e-7).
 
 .. pluginparameters::
 
@@ -77,29 +79,57 @@ def _make_class():
                 raise ValueError(f"{INTEGRATOR}: parameter 'emitters' must be one of "
                                  f"{', '.join(EMITTER_MODES)}, got {self.emitters!r}.")
 
-        def _direct(self, scene, sampler, si, bsdf, ctx, beta, active):
-            """Next-event estimation at ``si``: the radiance of the emitters other than
-            the one whose direction goes into ``eval_pdf_sample`` (``emitters = all``;
-            0 with ``one``), and that direction sample with its weight (visibility
-            included)."""
+        def _emitter_samples(self, scene, sampler, si, active):
+            """``emitters = all``: one direction sample per emitter, the first emitter's
+            last (the sampler's order of the former per-emitter loop), each with its
+            weight, visibility included."""
+            emitters = scene.emitters()
+            out = []
+            for em in (*emitters[1:], emitters[0]):
+                ds, w = em.sample_direction(si, sampler.next_2d(), active)
+                ok = active & (ds.pdf != 0.0)
+                ok &= ~scene.ray_test(si.spawn_ray_to(ds.p), ok)
+                out.append((ds, dr.select(ok, w, 0.0), ok))
+            return out
+
+        def _direct(self, scene, sampler, si, bsdf, ctx, beta, active, active_next):
+            """Next-event estimation at ``si`` and the BSDF sample: the radiance of the
+            emitters other than the one whose direction goes into MIS with the BSDF
+            sample (``emitters = all``; 0 with ``one``), that direction sample with its
+            weight (visibility included), and ``eval_pdf_sample``'s four results."""
             import mitsuba as mi
 
             emitters = scene.emitters()
             if self.emitters == "one" or not emitters:
                 ds, w = scene.sample_emitter_direction(si, sampler.next_2d(), True, active)
-                return mi.Spectrum(0.0), ds, w
+                # Evaluation and sampling in one call, as Mitsuba's path does: a texture
+                # then sees one interaction (its per-interaction cache evaluates it
+                # once; from Python, two calls hand it two copies, evaluated twice).
+                res = bsdf.eval_pdf_sample(ctx, si, si.to_local(ds.d), sampler.next_1d(),
+                                           sampler.next_2d(), active_next)
+                return (mi.Spectrum(0.0), ds, w, *res)
+            samples = self._emitter_samples(scene, sampler, si, active)
+            s1, s2 = sampler.next_1d(), sampler.next_2d()
+            wos = [si.to_local(ds.d) for ds, _, _ in samples]
+            oks = [ok for _, _, ok in samples]
+
+            def every_emitter(b, ctx, si, wos, oks, s1, s2, active):
+                # One virtual call for all BSDF work at this vertex: inside it the
+                # interaction is one set of variables, so a texture evaluated by the
+                # first eval_pdf is found in its per-interaction cache by the others
+                # (separate calls hand it fresh copies: it was evaluated once per
+                # emitter).
+                evals = [b.eval_pdf(ctx, si, wo, ok) for wo, ok in zip(wos[:-1], oks[:-1])]
+                return evals, b.eval_pdf_sample(ctx, si, wos[-1], s1, s2, active)
+
+            evals, res = dr.dispatch(bsdf, every_emitter, ctx, si, wos, oks, s1, s2,
+                                     active | active_next)
             L = mi.Spectrum(0.0)
-            for em in emitters[1:]:
-                ds, w = em.sample_direction(si, sampler.next_2d(), active)
-                ok = active & (ds.pdf != 0.0)
-                ok &= ~scene.ray_test(si.spawn_ray_to(ds.p), ok)
-                val, pdf = bsdf.eval_pdf(ctx, si, si.to_local(ds.d), ok)
+            for (ds, w, ok), (val, pdf) in zip(samples[:-1], evals):
                 mis = dr.select(ds.delta, 1.0, mis_weight(ds.pdf, pdf))
                 L = L + dr.select(ok, beta * mis * val * w, 0.0)
-            ds, w = emitters[0].sample_direction(si, sampler.next_2d(), active)
-            ok = active & (ds.pdf != 0.0)
-            ok &= ~scene.ray_test(si.spawn_ray_to(ds.p), ok)
-            return L, ds, dr.select(ok, w, 0.0)
+            ds, w, _ = samples[-1]
+            return (L, ds, w, *res)
 
         def _emitter_pdf(self, scene, ref, ds, active):
             # The density of the direction under next-event estimation. With every
@@ -145,17 +175,10 @@ def _make_class():
 
                 # Next-event estimation.
                 active_em = active_next & mi.has_flag(bsdf.flags(), mi.BSDFFlags.Smooth)
-                L_others, ds, em_weight = self._direct(scene, sampler, si, bsdf, ctx, beta,
-                                                       active_em)
+                L_others, ds, em_weight, bsdf_val, bsdf_pdf, bs, bsdf_weight = self._direct(
+                    scene, sampler, si, bsdf, ctx, beta, active_em, active_next)
                 L = L + L_others
                 active_em &= ds.pdf != 0.0
-                wo = si.to_local(ds.d)
-                # Evaluation and sampling in one call, as Mitsuba's path does: a texture
-                # then sees one interaction (its per-interaction cache evaluates it once;
-                # from Python, two calls hand it two copies, and it was evaluated twice).
-                bsdf_val, bsdf_pdf, bs, bsdf_weight = bsdf.eval_pdf_sample(
-                    ctx, si, wo, sampler.next_1d(), sampler.next_2d(), active_next
-                )
                 mis_em = dr.select(ds.delta, 1.0, mis_weight(ds.pdf, bsdf_pdf))
                 L = L + dr.select(active_em, beta * mis_em * bsdf_val * em_weight, 0.0)
 

@@ -78,3 +78,51 @@ def test_every_emitter_without_emitters_renders_black():
     mi_gabor.register()
     img = np.asarray(mi.render(_lit_plane("all", 1, lights=False), seed=0))
     assert np.all(img == 0.0)
+
+
+def _textured_plane(tmp_path, emitters: str):
+    from .helpers import rgb_descriptor
+
+    path = tmp_path / "d.json"
+    rgb_descriptor().save(path)
+    return mi.load_string(f"""
+<scene version="3.0.0">
+  <integrator type="path_footprint"><integer name="max_depth" value="3"/>
+    <string name="emitters" value="{emitters}"/></integrator>
+  <sensor type="perspective"><float name="fov" value="30"/>
+    <transform name="to_world"><lookat origin="0,2,2" target="0,0,0" up="0,1,0"/></transform>
+    <film type="hdrfilm"><integer name="width" value="8"/><integer name="height" value="8"/>
+      <rfilter type="box"/></film>
+    <sampler type="independent"><integer name="sample_count" value="1"/></sampler>
+  </sensor>
+  {_LIGHTS.format(SKY=SKY, SUN=SUN, W=1.0)}
+  <emitter type="point"><point name="position" value="0,3,0"/>
+    <rgb name="intensity" value="1"/></emitter>
+  <shape type="rectangle">
+    <transform name="to_world"><rotate x="1" angle="-90"/><scale value="1000"/></transform>
+    <bsdf type="diffuse"><texture type="gabor_noise" name="reflectance">
+      <string name="filename" value="{path}"/></texture></bsdf>
+  </shape>
+</scene>""")
+
+
+def test_every_emitter_evaluates_the_texture_once_per_vertex(tmp_path):
+    # All BSDF work of a vertex is one virtual call, so the texture's per-interaction
+    # cache serves every emitter's evaluation: tracing the render evaluates the texture
+    # as often with three emitters sampled as with one (separate BSDF calls each
+    # evaluated it again: 1.55x the render time on scenes/plane.xml).
+    mi_gabor.register()
+    counts = {}
+    for mode in ("one", "all"):
+        scene = _textured_plane(tmp_path, mode)
+        (tex,) = [v[2] for k, v in mi.traverse(scene).properties.items()
+                  if k.endswith("channel0.weight")]
+        calls = []
+        compute = tex._compute_rgb
+        tex._compute_rgb = (lambda si, active, _c=compute, _n=calls:
+                            _n.append(1) or _c(si, active))
+        img = np.asarray(mi.render(scene, seed=1))
+        assert np.isfinite(img).all() and img.mean() > 0
+        counts[mode] = len(calls)
+    assert counts["one"] > 0
+    assert counts["all"] == counts["one"]
