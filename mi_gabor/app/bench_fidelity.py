@@ -19,6 +19,13 @@ Gaussian field with the example's exact spectrum), with the metrics of
   lookup (the kernel's sub-cells x impulses, summed over the noises) no more than the paper's;
 - analysis CPU seconds per example (``time.process_time``, this process; the first
   analysis also pays the evaluator's compilation).
+
+Beside random phase, the stationary Gaussian oracle
+(:mod:`mi_gabor.comparisons.gaussian_oracle`): the best any stationary model of the
+analysis's family (independent PCA channels with a smooth expected spectrum, through a
+histogram map) can score, since random phase copies the example's periodogram with its
+estimation noise. Its log-spectrum distance and TV are means over ``ORACLE_SEEDS``
+(random phase's over the same seeds beside them), for each of ``ORACLES``.
 """
 
 from __future__ import annotations
@@ -48,6 +55,15 @@ def impulse_pairs(descriptor: Any, dim: int = 2) -> int:
                if c.spectrum is not None]
     return round(sum(pairs_per_lookup(n, dim) for n in counts))
 
+#: Seeds of the oracle's (and random phase's) realisations, averaged.
+ORACLE_SEEDS = (0, 1, 2, 3)
+#: The oracles scored: the periodogram smoothed as the analysis smooths it (1.5 bins)
+#: with the example's histogram per PCA channel (the model's family, H included), and
+#: the best of a sweep (0, 0.75, 1.5, 3 bins, with and without the histogram): 0.75
+#: bins, a Gaussian field.
+ORACLES = {"oracle": {"smoothing": 1.5, "histogram": True},
+           "oracle_075": {"smoothing": 0.75, "histogram": False}}
+
 #: Analysis methods measured (the first is "ours" in the targets); ``sampled`` is the
 #: sampled-frequency noise (mi_gabor.analysis.sampled_spectrum), a row for comparison.
 METHODS = ("spectral", "paper", "sampled")
@@ -76,8 +92,37 @@ def measure_texture(name: str, size: int = 256, seed: int = 0) -> dict[str, Any]
         m["impulse_pairs"] = impulse_pairs(desc)
         m["noises"] = desc.n_noises()
         row[method] = m
+        if method == METHODS[0]:
+            row[method + "_seeds"] = _seed_scores(
+                example, [np.clip(synthesize(desc, size, size, seed=s), 0.0, 1.0)
+                          for s in ORACLE_SEEDS])
     row["rpn"] = compare(example, random_phase_noise(example, (size, size), seed=seed))
+    row.update(oracle_rows(example, size))
     return row
+
+
+def oracle_rows(example: np.ndarray, size: int = 256,
+                seeds: tuple[int, ...] = ORACLE_SEEDS) -> dict[str, dict[str, Any]]:
+    """The oracles' and random phase's spectral scores, means over ``seeds``."""
+    from mi_gabor.comparisons.gaussian_oracle import oracle_scores
+    from mi_gabor.comparisons.random_phase import random_phase_noise
+
+    out = {k: oracle_scores(example, (size, size), seeds, **o) for k, o in ORACLES.items()}
+    out["rpn_seeds"] = _seed_scores(
+        example, [random_phase_noise(example, (size, size), seed=s) for s in seeds])
+    return out
+
+
+def _seed_scores(example: np.ndarray, images: list[np.ndarray]) -> dict[str, float]:
+    """Mean log-spectrum distance and TV of several realisations to the example."""
+    from mi_gabor.comparisons.fidelity import spectrum_tv
+    from mi_gabor.measure import spectral_distances
+
+    if example.ndim == 2:
+        images = [z[..., 0] if z.ndim == 3 else z for z in images]
+    return {"log_spectrum": float(np.mean([spectral_distances(example, z)["log_spectrum"]
+                                           for z in images])),
+            "spectrum_tv": float(np.mean([spectrum_tv(example, z) for z in images]))}
 
 
 def targets(rows: list[dict[str, Any]], figure3: tuple[str, ...],
@@ -107,11 +152,15 @@ def targets(rows: list[dict[str, Any]], figure3: tuple[str, ...],
         for k, floor in SAME_FLOOR.items():
             checks[k] = o[k] <= max(SAME * p[k], p[k] + floor)
         per[n] = checks
+    ceilings = {k: {m: statistics.median(r[k][m] for r in rows if k in r)
+                    for m in ("log_spectrum", "spectrum_tv")}
+                for k in ("spectral_seeds", *ORACLES, "rpn_seeds") if all(k in r for r in rows)}
     return {
         "median_log_spectrum": {"ours": med["log_spectrum"][0], "rpn": med["log_spectrum"][1],
                                 "met": med["log_spectrum"][0] <= 1.1 * med["log_spectrum"][1]},
         "median_spectrum_tv": {"ours": med["spectrum_tv"][0], "rpn": med["spectrum_tv"][1],
                                "met": med["spectrum_tv"][0] <= 1.1 * med["spectrum_tv"][1]},
+        "ceilings": ceilings,
         "figure3_at_or_below_rpn": {"textures": at_or_below, "met": len(at_or_below) >= 4},
         "per_texture": per,
     }
@@ -169,6 +218,14 @@ def _print(result: dict[str, Any], figure3: tuple[str, ...]) -> None:
         print(f"{k}: ours {v['ours']:.3f}, random phase {v['rpn']:.3f} (target <= 1.1x): "
               f"{'met' if v['met'] else 'NOT met'}")
     key = {"median_log_spectrum": "log_spectrum", "median_spectrum_tv": "spectrum_tv"}
+    for k, v in t["ceilings"].items():
+        print(f"{k} (mean of seeds {list(ORACLE_SEEDS)}): median log spectrum "
+              f"{v['log_spectrum']:.3f}, median TV {v['spectrum_tv']:.3f}")
+    print(f"{'per texture':14s} " + " ".join(f"{k:>13s}" for k in t["ceilings"])
+          + "  (log spectrum/TV, means over the seeds)")
+    for r in result["rows"]:
+        print(f"{r['name']:14s} " + " ".join(
+            f"{r[k]['log_spectrum']:6.3f}/{r[k]['spectrum_tv']:.3f}" for k in t["ceilings"]))
     for method in METHODS[1:]:
         meds = [statistics.median(r[method][m] for r in result["rows"]) for m in key.values()]
         print(f"--method {method}: median log spectrum {meds[0]:.3f}, median TV {meds[1]:.3f}")
