@@ -18,7 +18,7 @@ from .color import luminance, srgb_to_linear
 from .descriptor import Descriptor
 from .errors import MiGaborError
 from .filtering import prefiltered_srgb_to_linear
-from .texture import DOMAINS, FILTERS, PIXEL_STD, ProceduralTexture, _jit_module, synthesize
+from .texture import DOMAINS, FILTERS, ProceduralTexture, _jit_module, synthesize
 
 PLUGIN = "gabor_noise"
 
@@ -77,8 +77,14 @@ Procedural Gabor-noise texture (:monosp:`gabor_noise`)
  * - filter_width
    - |float|
    - Standard deviation of the Gaussian footprint per ray-differential step (a pixel
-     at 1 spp; Mitsuba scales differentials by 1/sqrt(spp)). Default: 0.5, that of the
-     default ``gaussian`` reconstruction filter.
+     at 1 spp; Mitsuba scales differentials by 1/sqrt(spp), which is also the right
+     rule across sample counts: the best width per step was the same at 1, 4 and 16
+     spp). Default: 0.4, narrower than the ``gaussian`` reconstruction filter's 0.5:
+     each pixel is the weighted mean of several jittered samples that the splat blurs
+     again, so a narrower prefilter loses less detail than it adds jitter. Measured
+     (``mi-gabor bench --filtering``, texture only, far half, 1 spp, against 256 spp):
+     0.4 gives 0.95 of 0.5's error on the plane (0.99 on the solid), 0.6 gives 1.08x,
+     1.0 gives 1.41x; 0.3 gives 0.96.
  * - filter_radius
    - |float|
    - Largest truncation radius of a filtered kernel, in unfiltered kernel radii (>= 1).
@@ -99,6 +105,12 @@ same loops as the value (about 1.3x the cost of ``eval_1``; ``mi-gabor bench --p
 of the point evaluation (no footprint filtering).
 ``spectral_resolution()`` is 0 (an RGB texture, not a sampled spectrum).
 """
+
+#: Default ``filter_width``: footprint standard deviation per ray-differential step.
+#: Chosen by measurement (see the parameter table), not equal to the reconstruction
+#: filter's 0.5 (``texture.PIXEL_STD``, which ``synthesize(zoom=...)`` keeps: a
+#: synthesized image has no jittered samples to average).
+FOOTPRINT_STD = 0.4
 
 _PARAMS = ("filename", "domain", "to_uv", "to_world", "seed", "raw", "time_scale", "depth_axis",
            "filter", "filter_width", "filter_radius")
@@ -143,7 +155,7 @@ def _read_props(props: Any) -> dict[str, Any]:
     filt = props.get("filter", "gabor")
     if filt not in FILTERS:
         raise _fail("filter", f"must be one of {', '.join(FILTERS)}, got '{filt}'.")
-    filter_width = props.get("filter_width", PIXEL_STD)
+    filter_width = props.get("filter_width", FOOTPRINT_STD)
     numeric = isinstance(filter_width, (int, float)) and not isinstance(filter_width, bool)
     if not numeric or not (math.isfinite(filter_width) and filter_width > 0):
         raise _fail("filter_width", f"must be a positive number, got {filter_width!r}.")

@@ -247,3 +247,55 @@ def test_wider_truncation_is_the_footprint_average_in_3d():
         errors[radius] = np.sqrt(np.mean((v - oracle) ** 2))
     # Measured 0.038 and 0.020; the oracle's own error is about 0.4 / sqrt(2048) = 0.009.
     assert errors[2.0] < 0.7 * errors[1.0]
+
+
+def _receding_plane(path, filt: str, width: float | None, res: int = 96):
+    # A textured plane to the horizon under Mitsuba's default gaussian reconstruction.
+    w = "" if width is None else f'<float name="filter_width" value="{width}"/>'
+    return mi.load_string(f"""
+<scene version="3.0.0">
+  <integrator type="path_footprint"/>
+  <sensor type="perspective"><float name="fov" value="55"/>
+    <transform name="to_world"><lookat origin="0,1.2,0" target="0,0.55,-4" up="0,1,0"/></transform>
+    <film type="hdrfilm"><integer name="width" value="{res}"/><integer name="height" value="{res}"/>
+      <rfilter type="gaussian"/></film>
+    <sampler type="independent"><integer name="sample_count" value="1"/></sampler>
+  </sensor>
+  <shape type="rectangle">
+    <transform name="to_world"><rotate x="1" angle="-90"/><scale value="1000"/></transform>
+    <bsdf type="diffuse"><texture type="gabor_noise" name="reflectance">
+      <string name="filename" value="{path}"/><string name="filter" value="{filt}"/>{w}
+      <transform name="to_uv"><scale value="500"/></transform></texture></bsdf>
+  </shape>
+</scene>""")
+
+
+def test_default_footprint_width_minimises_the_one_spp_error(tmp_path):
+    # At 1 spp a pixel is the Gaussian-weighted mean of a few jittered samples, blurred
+    # again by the splat: the footprint that minimises the error against a many-spp
+    # reference is narrower than the 0.5-px reconstruction filter. Measured here
+    # (texture alone, 6 seeds): 0.25 -> 1.08x the default's error, 0.5 -> 1.04x,
+    # 0.8 -> 1.36x. A default at the reconstruction's width, or half or twice the
+    # chosen one, fails.
+    from mi_gabor.app.bench_filtering import _albedo_integrator
+
+    mi_gabor.register()
+    path = tmp_path / "d.json"
+    rgb_descriptor().save(path)
+    alb = _albedo_integrator()
+    unf = _receding_plane(path, "none", None)
+    ref = sum(np.asarray(mi.render(unf, spp=64, seed=100 + k, integrator=alb))
+              for k in range(4)) / 4
+    mask = ref.sum(-1) > 0
+    mask[96 // 2 + 96 // 8:] = False  # the far rows, down to below the horizon
+
+    def err(width):
+        sc = _receding_plane(path, "gabor", width)
+        return np.sqrt(np.mean([np.mean((np.asarray(mi.render(sc, spp=1, seed=s,
+                                                              integrator=alb))[mask]
+                                         - ref[mask]) ** 2) for s in range(6)]))
+
+    default = err(None)
+    assert default < err(0.5)
+    assert default < 0.95 * err(0.25)
+    assert default < 0.95 * err(0.8)
