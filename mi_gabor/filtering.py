@@ -38,6 +38,7 @@ evaluation; :func:`prefiltered_histogram` is numpy, run once per texture.
 from __future__ import annotations
 
 import math
+import sys
 from collections.abc import Sequence
 from typing import Any
 
@@ -305,29 +306,47 @@ def _ndtr(z: np.ndarray) -> np.ndarray:
     return 0.5 * (1.0 + _erf(z / math.sqrt(2.0)))
 
 
-def table_lookup(tables: Sequence[Any], v: Any, s: Any, lo: Any, hi: Any, s_max: float,
-                 n: int) -> list[Any]:
-    """Bilinear lookups at (value ``v``, std ``s``) of tables from
-    :func:`prefiltered_histogram` (flattened, ``n`` columns over ``[lo, hi]``); values
-    and stds beyond the tables are clamped to their edges."""
+def pack_corners(tables: Sequence[np.ndarray]) -> np.ndarray:
+    """Tables of one shape ``(rows, n)`` laid out for :func:`table_lookup`: per bilinear
+    cell ``(j, i)`` (``j < rows - 1``, ``i < n - 1``, row-major), the corners ``(j, i)``,
+    ``(j, i + 1)``, ``(j + 1, i)``, ``(j + 1, i + 1)`` of each table in turn.
+
+    A lookup then reads its ``4 T`` values with one packet gather (contiguous, one
+    cache line for ``T <= 2``) instead of ``4 T`` scattered gathers; the values, and so
+    the results, are the same.
+
+    Returns
+    -------
+    ndarray, shape ((rows - 1) * (n - 1) * 4 * T,), float32
+    """
+    corners = [np.stack([t[:-1, :-1], t[:-1, 1:], t[1:, :-1], t[1:, 1:]], axis=-1)
+               for t in (np.asarray(t, dtype=np.float32) for t in tables)]
+    return np.concatenate(corners, axis=-1).ravel()
+
+
+def table_lookup(packed: Any, n_tables: int, v: Any, s: Any, lo: Any, hi: Any,
+                 s_max: float, n: int, rows: int) -> list[Any]:
+    """Bilinear lookups at (value ``v``, std ``s``) of ``n_tables`` tables from
+    :func:`prefiltered_histogram` (``rows`` stds by ``n`` columns over ``[lo, hi]``),
+    packed by :func:`pack_corners`; values and stds beyond the tables are clamped to
+    their edges."""
     Float = type(v)
     UInt32 = dr.uint32_array_t(Float)
-    rows = dr.width(tables[0]) // n
     t = dr.clip((v - lo) / (hi - lo) * (n - 1), 0.0, n - 1)
     i0 = dr.minimum(UInt32(t), n - 2)
     fi = t - Float(i0)
     u = dr.clip(s * ((rows - 1) / s_max), 0.0, rows - 1)
     j0 = dr.minimum(UInt32(u), rows - 2)
     fj = u - Float(j0)
-    base = j0 * n + i0
-    out = []
-    for table in tables:
-        h00 = dr.gather(Float, table, base)
-        h01 = dr.gather(Float, table, base + 1)
-        h10 = dr.gather(Float, table, base + n)
-        h11 = dr.gather(Float, table, base + n + 1)
-        out.append(dr.lerp(dr.lerp(h00, h01, fi), dr.lerp(h10, h11, fi), fj))
-    return out
+    size = 4 * n_tables
+    c = dr.gather(_array_x(Float), packed, j0 * (n - 1) + i0, shape=(size, dr.width(v)))
+    return [dr.lerp(dr.lerp(c[4 * k], c[4 * k + 1], fi), dr.lerp(c[4 * k + 2], c[4 * k + 3], fi),
+                    fj) for k in range(n_tables)]
+
+
+def _array_x(Float: Any) -> Any:
+    # The dynamically sized array of Floats of Float's module (for packet gathers).
+    return sys.modules[Float.__module__].ArrayXf
 
 
 #: The sRGB decoding table: inputs over [lo, hi] (clipped to [0, 1] first, as the plugin
@@ -355,8 +374,8 @@ def prefiltered_srgb_to_linear(c: Any, std: Any) -> Any:
     Exact decoding plus a tabulated correction that is exactly 0 at ``std = 0``, so
     without a footprint the result is :func:`srgb_to_linear`'s to the bit.
     """
-    (corr,) = table_lookup((srgb_table(dr.backend_v(c)),), c, std, SRGB_RANGE[0],
-                           SRGB_RANGE[1], SRGB_STD_MAX, SRGB_BINS)
+    (corr,) = table_lookup(srgb_table(dr.backend_v(c)), 1, c, std, SRGB_RANGE[0],
+                           SRGB_RANGE[1], SRGB_STD_MAX, SRGB_BINS, PREFILTER_STDS)
     return srgb_to_linear(c) + corr
 
 
@@ -371,7 +390,9 @@ def srgb_table(backend: Any) -> Any:
             import drjit.cuda.ad as m
         else:
             import drjit.llvm.ad as m
-        a = m.Float(table.astype(np.float32).ravel())
+        # From a list: an array mapped from a numpy buffer may be flagged unaligned,
+        # which rules out packet gathers (see texture._opaque).
+        a = m.Float(pack_corners([table]).tolist())
         dr.make_opaque(a)
         _srgb_tables[backend] = a
     return _srgb_tables[backend]

@@ -557,12 +557,13 @@ class ProceduralTexture:
         if removed is None:
             return [self._histogram(v, arr) for v, arr in zip(sums, self._arrays(backend))], None
         means, variances = [], []
-        for v, s, arr, (t1, t2, s_max) in zip(
+        for v, s, arr, (packed, s_max) in zip(
             sums, removed, self._arrays(backend), self._prefilter_tables(backend)
         ):
             lo = dr.gather(type(v), arr.hist_range, dr.uint32_array_t(type(v))(0))
             hi = dr.gather(type(v), arr.hist_range, dr.uint32_array_t(type(v))(1))
-            m, m2 = _filtering.table_lookup((t1, t2), v, s, lo, hi, s_max, HISTOGRAM_BINS)
+            m, m2 = _filtering.table_lookup(packed, 2, v, s, lo, hi, s_max, HISTOGRAM_BINS,
+                                            _filtering.PREFILTER_STDS)
             means.append(m)
             variances.append(dr.maximum(m2 - m * m, 0.0))
         return means, variances
@@ -575,7 +576,7 @@ class ProceduralTexture:
         self._prefilter_tables(backend)
         _filtering.srgb_table(backend)
 
-    def _prefilter_tables(self, backend: Any) -> list[tuple[Any, Any, float]]:
+    def _prefilter_tables(self, backend: Any) -> list[tuple[Any, float]]:
         # Built on the first filtered evaluation only (a few ms per channel); H is not a
         # traversed parameter, so the tables never go stale.
         if backend not in self._prefilter:
@@ -586,10 +587,9 @@ class ProceduralTexture:
                 rng = ch.histogram.input_range
                 t1, s_max = _filtering.prefiltered_histogram(h, rng)
                 t2, _ = _filtering.prefiltered_histogram(h * h, rng)
-                a1 = m.Float(t1.astype(np.float32).ravel())
-                a2 = m.Float(t2.astype(np.float32).ravel())
-                dr.make_opaque(a1, a2)
-                tabs.append((a1, a2, s_max))
+                # E[H] and E[H^2] side by side: one packet gather per lookup.
+                packed = _opaque(m.Float, _filtering.pack_corners([t1, t2]), np.float32)
+                tabs.append((packed, s_max))
             self._prefilter[backend] = tabs
         return self._prefilter[backend]
 
