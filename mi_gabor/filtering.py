@@ -40,7 +40,7 @@ from __future__ import annotations
 import math
 import sys
 from collections.abc import Sequence
-from typing import Any
+from typing import Any, NamedTuple
 
 import drjit as dr
 import numpy as np
@@ -102,8 +102,39 @@ def _det_adj(c: list[Any], dim: int) -> tuple[Any, list[Any]]:
     return a * A + b * B + cc * C, [A, B, C, D, E, F]
 
 
+class KernelConstants(NamedTuple):
+    """What :func:`filtered_kernel`, :func:`truncation_kept` and :func:`reach` need of a
+    noise that does not depend on the footprint (per noise, the same on every lane): a
+    caller that evaluates many lookups can compute them once per noise
+    (:func:`kernel_constants`) instead of once per lookup."""
+
+    c0: Any  # 1 / (2 pi a^2), the unfiltered envelope's variance
+    c0_pow: Any  # c0^dim = |C0|
+    e_f: Any  # 2 pi |F|^2 / a^2 (None without carrier)
+    overlap: Any  # exp(-e_f) (None without carrier)
+    trunc_r2: Any  # -ln(TRUNCATION) / (pi a^2), the squared truncation radius
+
+
+def kernel_constants(bandwidth: Any, carrier: Sequence[Any] | None, dim: int) -> KernelConstants:
+    """The :class:`KernelConstants` of a kernel of bandwidth ``a`` and carrier ``F``
+    (None: ``F = 0``) in ``dim`` (2 or 3) filtered dimensions; floats or Dr.Jit arrays
+    (one value per noise, or per lane)."""
+    c0 = 1.0 / (2.0 * math.pi * bandwidth * bandwidth)
+    e_f = overlap = None
+    if carrier is not None:
+        f2 = 0.0
+        for i in range(dim):
+            f2 = f2 + carrier[i] * carrier[i]
+        # 4 pi^2 F^T C0 F = 2 pi |F|^2 / a^2
+        e_f = 2.0 * math.pi * f2 / (bandwidth * bandwidth)
+        overlap = dr.exp(-e_f)
+    trunc_r2 = -math.log(_noise.TRUNCATION) / math.pi / (bandwidth * bandwidth)
+    return KernelConstants(c0, dr.power(c0, dim), e_f, overlap, trunc_r2)
+
+
 def filtered_kernel(
-    bandwidth: Any, carrier: Sequence[Any] | None, sigma: list[Any], dim: int
+    bandwidth: Any, carrier: Sequence[Any] | None, sigma: list[Any], dim: int,
+    constants: KernelConstants | None = None,
 ) -> tuple[list[Any], list[Any] | None, Any, Any]:
     """The Gabor kernel convolved with a Gaussian footprint (all in noise space).
 
@@ -116,6 +147,9 @@ def filtered_kernel(
     sigma : list of Float
         Footprint covariance over the first ``dim`` noise-space axes (upper triangle);
         ``dim`` is 2 or 3.
+    constants : KernelConstants, optional
+        :func:`kernel_constants` of ``bandwidth`` and ``carrier`` (computed here if
+        not given; the same values either way).
 
     Returns
     -------
@@ -128,16 +162,17 @@ def filtered_kernel(
     kept : Float
         ``rho``, variance of the filtered noise over the unfiltered one (no truncation).
     """
-    c0 = 1.0 / (2.0 * math.pi * bandwidth * bandwidth)
+    k = kernel_constants(bandwidth, carrier, dim) if constants is None else constants
+    c0 = k.c0
     c1 = list(sigma)
     for i in range(dim):
-        k = sym_index(i, i, dim)
-        c1[k] = c1[k] + c0
+        j = sym_index(i, i, dim)
+        c1[j] = c1[j] + c0
     det, adj = _det_adj(c1, dim)
     inv_det = dr.rcp(det)
     inv = [x * inv_det for x in adj]
     envelope = [0.5 * x for x in inv]
-    ratio = dr.power(c0, dim) * inv_det  # |C0| / |C1|
+    ratio = k.c0_pow * inv_det  # |C0| / |C1|
     if carrier is None:
         amp = dr.sqrt(ratio)
         return envelope, None, amp, amp
@@ -147,25 +182,23 @@ def filtered_kernel(
         for j in range(dim):
             acc = acc + inv[sym_index(i, j, dim)] * carrier[j]
         mu.append(c0 * acc)
-    f2 = 0.0
     f_mu = 0.0
     for i in range(dim):
-        f2 = f2 + carrier[i] * carrier[i]
         f_mu = f_mu + carrier[i] * mu[i]
-    # mu^T C1 mu = c0 F . mu;  4 pi^2 F^T C0 F = 2 pi |F|^2 / a^2
-    e_f = 2.0 * math.pi * f2 / (bandwidth * bandwidth)
+    # mu^T C1 mu = c0 F . mu
     e_mu = 4.0 * math.pi**2 * c0 * f_mu
     # One exponential for both: exp(e_mu - e_f) is half^2 (per lookup and noise, these
     # transcendentals are most of the filtering's own cost besides the impulse loop).
-    half = dr.exp(-0.5 * (e_f - e_mu))
+    half = dr.exp(-0.5 * (k.e_f - e_mu))
     root = dr.sqrt(ratio)
-    overlap = dr.exp(-e_f)
+    overlap = k.overlap
     amp = root * half
     kept = root * dr.fma(half, half, overlap) / (1.0 + overlap)
     return envelope, mu, amp, kept
 
 
-def reach(sigma: list[Any], bandwidth: Any, dim: int, max_radius: float) -> Any:
+def reach(sigma: list[Any], bandwidth: Any, dim: int, max_radius: float,
+          c0: Any = None) -> Any:
     """Truncation radius of a filtered kernel, in sub-cells of :func:`noise.gabor_noise`
     (UInt32, from ``k = SUBDIVISION[dim]``, the unfiltered radius ``r``, to
     ``floor(k max_radius)``).
@@ -180,9 +213,12 @@ def reach(sigma: list[Any], bandwidth: Any, dim: int, max_radius: float) -> Any:
     ----------
     sigma : list of Float
         Footprint covariance in noise space (upper triangle), ``dim`` 2 or 3.
+    c0 : Float, optional
+        ``KernelConstants.c0`` of ``bandwidth`` (computed if not given).
     """
     UInt32 = dr.uint32_array_t(type(bandwidth))
-    c0 = 1.0 / (2.0 * math.pi * bandwidth * bandwidth)
+    if c0 is None:
+        c0 = 1.0 / (2.0 * math.pi * bandwidth * bandwidth)
     if dim == 2:
         a, b, d = sigma
         lam = 0.5 * (a + d) + dr.sqrt(dr.fma(0.25 * (a - d), a - d, b * b))
@@ -198,16 +234,19 @@ def reach(sigma: list[Any], bandwidth: Any, dim: int, max_radius: float) -> Any:
 
 
 def truncation_kept(envelope_det: Any, bandwidth: Any, dim: int,
-                    radius_scale: Any = 1.0) -> Any:
+                    radius_scale: Any = 1.0, trunc_r2: Any = None) -> Any:
     """Fraction of a filtered kernel's squared integral that its truncation radius
     (``radius_scale`` times the unfiltered one) keeps, relative to the unfiltered
     kernel's (1 without footprint).
 
     The squared envelope ``exp(-2 d^T Q d)`` is approximated by the isotropic one with
     the same determinant; a ball of radius ``r`` then holds the fraction
-    ``P(chi^2_D <= 2 b r^2)`` of its integral.
+    ``P(chi^2_D <= 2 b r^2)`` of its integral. ``trunc_r2``: ``r^2`` unfiltered
+    (``KernelConstants.trunc_r2``, computed if not given).
     """
-    r2 = -math.log(_noise.TRUNCATION) / math.pi / (bandwidth * bandwidth)
+    r2 = trunc_r2
+    if r2 is None:
+        r2 = -math.log(_noise.TRUNCATION) / math.pi / (bandwidth * bandwidth)
     root = dr.sqrt(envelope_det) if dim == 2 else (
         dr.cbrt(envelope_det) if dim == 3 else dr.sqrt(dr.sqrt(envelope_det)))
     # Unfiltered, b0 r^2 = 2 pi a^2 r^2 = -2 ln(TRUNCATION) whatever a: a constant.

@@ -106,6 +106,13 @@ def unit_variance_scale(bandwidth: Any, frequency: Any, impulses_per_cell: Any,
     return dr.rsqrt(density * _WEIGHT_MOMENT2 * integral)
 
 
+def sub_cell_side(bandwidth: Any, dim: int) -> tuple[Any, Any]:
+    """Side of :func:`gabor_noise`'s sub-cells, ``kernel_radius(bandwidth) / k`` with
+    ``k = SUBDIVISION[dim]``, and its reciprocal."""
+    side = kernel_radius(bandwidth) * (1.0 / SUBDIVISION[dim])
+    return side, dr.rcp(side)
+
+
 def hash_u32(x: Any) -> Any:
     """32-bit integer mix (lowbias32): a well-spread hash of a UInt32 array."""
     x = x ^ (x >> 16)
@@ -148,6 +155,7 @@ def gabor_noise(
     sampler: Any = None,
     radius_cells: Any = None,
     unroll_rows: bool | None = None,
+    cell_side: tuple[Any, Any] | None = None,
 ) -> Any:
     """One Gabor noise in D = len(y) dimensions, not normalised.
 
@@ -202,6 +210,10 @@ def gabor_noise(
         A caller that traces this function once per kind of noise (inside its own
         symbolic loop over noises) can afford it with an envelope too; one that traces
         it once per noise should not (the kernel's compile time grows with the copies).
+    cell_side : (Float, Float), optional
+        The sub-cells' side and its reciprocal (:func:`sub_cell_side`), for a caller
+        that computed them once per noise; default: computed here from ``bandwidth``
+        (the same values).
 
     Returns
     -------
@@ -223,8 +235,7 @@ def gabor_noise(
     n_sub = k**dim  # sub-cells per cell of side r
     reach = 2 * k + 1  # sub-cells per axis around the point that the kernel can reach
     # Everything below is in sub-cell units (side r / k): the kernel's radius is k.
-    side = kernel_radius(bandwidth) * (1.0 / k)
-    inv_side = dr.rcp(side)
+    side, inv_side = sub_cell_side(bandwidth, dim) if cell_side is None else cell_side
     scaled = [yi * inv_side for yi in y]
     cell = [dr.floor(s) for s in scaled]
     # Point relative to its sub-cell, plus 1: impulse offsets are drawn in [1, 2).

@@ -232,7 +232,7 @@ def _make_class():
             if cfg["filter"] != "none":
                 # Tables are built now: arrays made while Mitsuba records a symbolic loop
                 # would be symbolic themselves.
-                self.tex.prepare_filtering(self._jit)
+                self.tex.prepare_filtering(self._jit, (DOMAINS[cfg["domain"]],))
 
         # -------------------------------------------------------------- helpers
 

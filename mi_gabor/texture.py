@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import drjit as dr
@@ -44,6 +44,15 @@ def _jit_module(backend: Any):
     else:
         import drjit.llvm.ad as m
     return m
+
+
+def _jit_array_x(cls: Any) -> Any:
+    """The dynamically sized array (``ArrayXf``, ``ArrayXu``) of a Dr.Jit array type's
+    elements, for packet gathers."""
+    import sys
+
+    suffix = {dr.VarType.Float32: "f", dr.VarType.UInt32: "u"}[dr.type_v(cls)]
+    return getattr(sys.modules[cls.__module__], "ArrayX" + suffix)
 
 
 def _opaque(cls: Any, values: Sequence[float], dtype: Any) -> Any:
@@ -88,6 +97,9 @@ class _ChannelArrays:
     table: Any = None  # SpectralTable
     table_words: Any = None  # (UInt32[bins], Float[bins]): alias table, amplitudes
     table_seed: int = 0
+    # The filtered path's per-noise rows by dimension (UInt32[K * len(_ROW_FIELDS)]; see
+    # ProceduralTexture._noise_table), rebuilt when the parameters change
+    noise_rows: dict = field(default_factory=dict)
 
 
 class _NoiseAt:
@@ -128,6 +140,70 @@ class _NoiseAt:
         """The factor that gives the noise unit variance."""
         return _noise.unit_variance_scale(self.bandwidth, self.frequency,
                                           self.Float(self.count), dim)
+
+
+#: Per noise, what a filtered lookup needs that does not depend on the lookup: one row
+#: of these words per noise (:meth:`ProceduralTexture._noise_table`), read with one
+#: packet gather per noise and lookup instead of nine gathers and the transcendentals
+#: (cos, sin, exp) and divisions that derive them, per lane. Computed with the same
+#: Dr.Jit expressions as :class:`_NoiseAt` and :func:`mi_gabor.filtering.kernel_constants`
+#: (once per noise instead of once per lane), so the values are the same.
+_ROW_FIELDS = ("cos_a", "sin_a", "scale_x", "scale_y", "weight", "weight_norm", "bandwidth",
+               "seed", "side", "inv_side", "c0", "trunc_r2", "carrier_x", "carrier_y", "e_f",
+               "overlap")
+
+
+class _FilteredNoiseAt(_NoiseAt):
+    """:class:`_NoiseAt` for the filtered path: also the noise's weight times its
+    unit-variance factor (``weight_norm``), its :class:`~mi_gabor.filtering.KernelConstants`
+    (``constants``) and sub-cell side (``cell_side``), gathered from the noise's row of
+    a per-noise table (``table``), or computed per lane without one."""
+
+    def __init__(self, arr: _ChannelArrays, idx: Any, Float: Any, depth_axis: str, dim: int,
+                 gaussian: bool, table: Any = None):
+        fdim = min(dim, 3)
+        if table is None:
+            super().__init__(arr, idx, Float, depth_axis)
+            self.weight_norm = self.weight * self.norm(dim)
+            carrier = self.carrier(gaussian, dim)
+            self.carrier_vec = carrier
+            self.constants = _filtering.kernel_constants(
+                self.bandwidth, None if carrier is None else carrier[:fdim], fdim)
+            self.cell_side = None
+            return
+        UInt32 = dr.uint32_array_t(Float)
+        words = dr.gather(_jit_array_x(UInt32), table, idx,
+                          shape=(len(_ROW_FIELDS), dr.width(idx)))
+        row = {name: dr.reinterpret_array(Float, w) for name, w in zip(_ROW_FIELDS, words)}
+        self.Float = Float
+        self.cos_a, self.sin_a = row["cos_a"], row["sin_a"]
+        self.scale_x, self.scale_y = row["scale_x"], row["scale_y"]
+        self.scale_extra = self.scale_x if depth_axis == "x" else self.scale_y
+        self.bandwidth = row["bandwidth"]
+        self.seed = dr.reinterpret_array(UInt32, row["seed"])
+        self.weight, self.weight_norm = row["weight"], row["weight_norm"]
+        self.cell_side = (row["side"], row["inv_side"])
+        self.carrier_vec = None
+        e_f = overlap = None
+        if not gaussian:
+            self.carrier_vec = [row["carrier_x"], row["carrier_y"]] + [Float(0.0)] * (dim - 2)
+            e_f, overlap = row["e_f"], row["overlap"]
+        c0 = row["c0"]
+        self.constants = _filtering.KernelConstants(c0, dr.power(c0, fdim), e_f, overlap,
+                                                    row["trunc_r2"])
+
+    @staticmethod
+    def table_columns(arr: _ChannelArrays, Float: Any, depth_axis: str, dim: int) -> list[Any]:
+        """The :data:`_ROW_FIELDS` of every noise of a channel, in order (Floats of one
+        value per noise; the seed's bits reinterpreted as a Float)."""
+        UInt32 = dr.uint32_array_t(Float)
+        nz = _FilteredNoiseAt(arr, dr.arange(UInt32, arr.n_noises), Float, depth_axis, dim,
+                              False)
+        c = nz.constants
+        side, inv_side = _noise.sub_cell_side(nz.bandwidth, dim)
+        return [nz.cos_a, nz.sin_a, nz.scale_x, nz.scale_y, nz.weight, nz.weight_norm,
+                nz.bandwidth, dr.reinterpret_array(Float, nz.seed), side, inv_side, c.c0,
+                c.trunc_r2, nz.carrier_vec[0], nz.carrier_vec[1], c.e_f, c.overlap]
 
 
 class ProceduralTexture:
@@ -416,30 +492,34 @@ class ProceduralTexture:
         # Loop state of the points' width (literals of width 1 would change width in it).
         state = tuple(v + dr.zeros(Float, width) for v in (total, removed_var, evaluated))
 
+        table = self._noise_table(arr, len(X))
+
         def add(idx, gaussian, n_imp, unrolled, total, removed_var, evaluated):
+            # Unrolled (derivatives enabled): per lane, so that they flow to the arrays.
             return self._add_filtered_noise(arr, idx, X, footprint, gaussian, n_imp,
                                             not unrolled, active, total, removed_var,
-                                            evaluated)
+                                            evaluated, None if unrolled else table)
 
         return self._loop_noises(arr, active, add, state, Float)
 
     def _add_filtered_noise(self, arr: _ChannelArrays, idx: Any, X: Sequence[Any],
                             footprint: Any, gaussian: bool, n_imp: int, unroll_rows: bool,
-                            active: Any, total: Any, removed_var: Any, evaluated: Any):
+                            active: Any, total: Any, removed_var: Any, evaluated: Any,
+                            table: Any = None):
         """One noise (index ``idx``, UInt32) filtered by the footprint, added to
         ``(total, removed_var, evaluated)``. A noise whose kept variance is negligible is
-        skipped (faded out) on the lanes where it is."""
+        skipped (faded out) on the lanes where it is. ``table``: the channel's per-noise
+        rows (:meth:`_noise_table`), or None to derive them per lane."""
         Float = type(X[0])
         dim = len(X)
         fdim = min(dim, 3)
-        nz = _NoiseAt(arr, idx, Float, self.depth_axis)
-        w, a, seed = nz.weight, nz.bandwidth, nz.seed
+        nz = _FilteredNoiseAt(arr, idx, Float, self.depth_axis, dim, gaussian, table)
+        w, a, seed, consts = nz.weight, nz.bandwidth, nz.seed, nz.constants
         y = nz.to_noise(X)
-        carrier = nz.carrier(gaussian, dim)
-        norm = nz.norm(dim)
+        carrier = nz.carrier_vec
         sigma = _filtering.covariance([nz.to_noise(fj)[:fdim] for fj in footprint], fdim)
         q, mu, amp, kept = _filtering.filtered_kernel(
-            a, None if carrier is None else carrier[:fdim], sigma, fdim
+            a, None if carrier is None else carrier[:fdim], sigma, fdim, consts
         )
         if dim == 4:  # time is not filtered: the unfiltered envelope along it
             q = [*q[:3], Float(0.0), *q[3:5], Float(0.0), *q[5:], Float(0.0)]
@@ -450,18 +530,19 @@ class ProceduralTexture:
         # unfiltered radius misses impulses and is not the footprint's average.
         reach, scale = None, 1.0
         if self.filter_radius > 1.0:
-            reach = _filtering.reach(sigma, a, fdim, self.filter_radius)
+            reach = _filtering.reach(sigma, a, fdim, self.filter_radius, consts.c0)
             scale = Float(reach) * (1.0 / _noise.SUBDIVISION[dim])
-        kept = kept * _filtering.truncation_kept(_filtering.sym_det(q, dim), a, dim, scale)
+        kept = kept * _filtering.truncation_kept(_filtering.sym_det(q, dim), a, dim, scale,
+                                                 consts.trunc_r2)
         weight = _filtering.fade(kept)
         live = (weight > 0.0) & active
         # The impulse count is structure (not a traversed parameter): a Python int lets
         # gabor_noise unroll the impulse loop (and, inside the loop over noises, its rows).
         g = _noise.gabor_noise(y, a, mu, n_imp, seed, live, envelope=q, radius_cells=reach,
-                               unroll_rows=unroll_rows)
+                               unroll_rows=unroll_rows, cell_side=nz.cell_side)
         # Selects, not products: a footprint too large for float32 makes amp and
         # kept inf * 0 = NaN on lanes that drop the noise anyway.
-        total = dr.fma(dr.select(live, w * norm * amp * weight, 0.0), g, total)
+        total = dr.fma(dr.select(live, nz.weight_norm * amp * weight, 0.0), g, total)
         kept_eval = dr.select(live, weight * weight * dr.minimum(kept, 1.0), 0.0)
         removed_var = dr.fma(w * w, 1.0 - kept_eval, removed_var)
         evaluated = evaluated + dr.select(live, 1.0, 0.0)
@@ -568,13 +649,43 @@ class ProceduralTexture:
             variances.append(dr.maximum(m2 - m * m, 0.0))
         return means, variances
 
-    def prepare_filtering(self, backend: Any = None) -> None:
-        """Build the prefiltered-H and sRGB tables of a backend now (default LLVM); call
-        it before filtered evaluations are traced inside a symbolic loop or a virtual
-        call, where new arrays cannot be created."""
+    def prepare_filtering(self, backend: Any = None, dims: Sequence[int] = (2, 3, 4)) -> None:
+        """Build the prefiltered-H and sRGB tables of a backend now (default LLVM), and
+        the per-noise rows of points of ``dims`` coordinates; call it before filtered
+        evaluations are traced inside a symbolic loop or a virtual call, where new
+        arrays cannot be created."""
         backend = dr.JitBackend.LLVM if backend is None else backend
         self._prefilter_tables(backend)
         _filtering.srgb_table(backend)
+        for arr in self._arrays(backend):
+            for dim in dims:
+                self._noise_table(arr, dim)
+
+    def _noise_table(self, arr: _ChannelArrays, dim: int) -> Any:
+        """The channel's per-noise rows for points of ``dim`` coordinates
+        (:data:`_ROW_FIELDS`, UInt32 words), built on first use; None where they cannot
+        be built now (inside a symbolic scope: the filtered path then derives them per
+        lane, the same values) or the channel has no noise."""
+        if not arr.n_noises:
+            return None
+        if dim not in arr.noise_rows:
+            if dr.flag(dr.JitFlag.SymbolicScope):
+                return None
+            m = _jit_module(dr.backend_v(arr.weight))
+            with dr.suspend_grad():
+                cols = _FilteredNoiseAt.table_columns(arr, m.Float, self.depth_axis, dim)
+                dr.eval(cols)
+            words = np.stack([np.asarray(c, dtype=np.float32) for c in cols], axis=1)
+            arr.noise_rows[dim] = _opaque(m.UInt32, words.view(np.uint32), np.uint32)
+        return arr.noise_rows[dim]
+
+    def _refresh_noise_tables(self, arr: _ChannelArrays) -> None:
+        # New parameter values: rebuild the rows already built (not lazily: the next
+        # evaluation may be traced where arrays cannot be created).
+        dims = list(arr.noise_rows)
+        arr.noise_rows = {}
+        for dim in dims:
+            self._noise_table(arr, dim)
 
     def _prefilter_tables(self, backend: Any) -> list[tuple[Any, float]]:
         # Built on the first filtered evaluation only (a few ms per channel); H is not a
@@ -699,6 +810,7 @@ class ProceduralTexture:
             for arr in arrays:
                 if arr.n_noises:
                     arr.zero_frequency = (np.asarray(arr.frequency) == 0.0).tolist()
+                self._refresh_noise_tables(arr)
 
     def set_weights(self, channel: int, weights: Sequence[float], backend: Any = None) -> None:
         """Replace one channel's noise weights (no recompilation)."""
@@ -710,6 +822,7 @@ class ProceduralTexture:
             )
         m = _jit_module(dr.backend_v(arr.weight) if arr.n_noises else dr.JitBackend.LLVM)
         arr.weight = _opaque(m.Float, weights, np.float32)
+        self._refresh_noise_tables(arr)
 
 
 # ----------------------------------------------------------------------------- grids
