@@ -170,7 +170,12 @@ def test_filtering_bench_runs_on_a_tiny_image():
                 "time_filtered_over_unfiltered", "noises_per_lookup_mean"):
         assert math.isfinite(r[key]) and r[key] >= 0
     for part in ("texture_only", "emitters_all"):
-        assert all(math.isfinite(v) and v >= 0 for v in r[part].values())
+        values = [v for k, v in r[part].items() if not isinstance(v, dict)]
+        assert all(math.isfinite(v) and v >= 0 for v in values)
+    floors = r["texture_only"]["exact_prefilter_ratio_by_width"]
+    assert set(floors) == {"0.3", "0.4", "0.5", "0.6", "0.8"}
+    assert all(math.isfinite(v) and v > 0 for v in floors.values())
+    assert r["texture_only"]["exact_prefilter_ratio"] == floors["0.4"]  # the default
     from mi_gabor.descriptor import Descriptor
 
     wood = Descriptor.load(mi_gabor.scenes.descriptor("wood"))  # the plane's texture
@@ -202,6 +207,34 @@ def test_exact_prefilter_floor_reconstructs_smooth_images():
     assert abs(err.mean()) < 0.02
     # ... and the jitter is within the pixel: the error stays a fraction of a pixel.
     assert err.std() < 0.35
+
+
+def test_exact_prefilter_floor_from_a_finer_reference():
+    from mi_gabor.app.bench_filtering import (
+        _gaussian_blur,
+        exact_prefilter_floor,
+        reference_at_film,
+    )
+
+    # The blur is exact for a sampled sinusoid, also far below a pixel (a kernel sampled
+    # on the grid would keep only ~20 % of a 0.33-px Gaussian's variance).
+    x = np.arange(96.0)
+    wave = np.broadcast_to(np.cos(2 * np.pi * x / 8)[None, :, None], (8, 96, 1)).copy()
+    for sigma in (0.33, 1.5):
+        out = _gaussian_blur(wave, sigma, pad=16)[:, 24:-24]
+        gain = np.exp(-2 * np.pi**2 * sigma**2 / 64)
+        np.testing.assert_allclose(out, gain * wave[:, 24:-24], atol=2e-3)
+    # A ramp at twice the film's resolution (hi-res pixel j at film position (j+.5)/2):
+    # the film's pixel centres and the samples land where they should.
+    ramp2 = np.broadcast_to(((np.arange(64.0) + 0.5) / 2)[None, :, None], (64, 64, 1)).copy()
+    film = reference_at_film(ramp2, 2)
+    assert film.shape == (32, 32, 1)
+    np.testing.assert_allclose(film[4:-4, 4:-4, 0],
+                               np.tile(np.arange(32.0)[4:-4] + 0.5, (24, 1)), atol=1e-3)
+    err = exact_prefilter_floor(ramp2, seed=1, width=0.4, upsample=2)[4:-4, 4:-4] - film[4:-4, 4:-4]
+    assert abs(err.mean()) < 0.02 and err.std() < 0.35
+    with pytest.raises(ValueError, match="below the reference's own filter"):
+        exact_prefilter_floor(ramp2, width=0.2, upsample=2)
 
 
 def test_wider_truncation_is_the_footprint_average():

@@ -33,6 +33,10 @@ from .. import scenes as bundled
 SOLID_AFAR = 4.0
 #: ``filter_radius`` of the scenes' second filtered run.
 WIDE_RADIUS = 2.0
+#: ``filter_width`` before it was chosen by measurement (the reconstruction filter's).
+LEGACY_WIDTH = 0.5
+#: Footprint widths (film pixels) at which the exact-prefilter floor is reported.
+FLOOR_WIDTHS = (0.3, 0.4, 0.5, 0.6, 0.8)
 
 
 def _load(name: str, res: int, integrator: str, filt: str, sky: bool = True):
@@ -131,33 +135,57 @@ def _gaussian_weight(x: np.ndarray, stddev: float = 0.5) -> np.ndarray:
                       0.0)
 
 
-def exact_prefilter_floor(reference: np.ndarray, seed: int = 0) -> np.ndarray:
+def exact_prefilter_floor(reference: np.ndarray, seed: int = 0, width: float = 0.5,
+                          upsample: int = 1) -> np.ndarray:
     """A 1-spp render whose every sample would carry the exact prefiltered value.
 
     Each pixel gets one sample at a uniformly jittered position (Mitsuba's
-    ``independent`` sampler), whose value is ``reference`` (an image already filtered
-    by the pixel's Gaussian, what a footprint filter of the same width returns)
-    interpolated bilinearly there; samples are splatted with Mitsuba's ``gaussian``
-    filter (stddev 0.5 px, radius 2 px) and each pixel divided by its weights. Its error
-    against ``reference`` is what remains with perfect texture filtering: the jitter and
-    the second blur of Mitsuba's 1-spp reconstruction.
+    ``independent`` sampler), whose value is the texture seen through a Gaussian
+    footprint of standard deviation ``width`` pixels there: ``reference``, rendered at
+    ``upsample`` times the film's resolution (so already filtered by Mitsuba's
+    Gaussian of 0.5 of its own pixels), is blurred up to ``width`` film pixels and
+    interpolated bilinearly at the sample. Samples are splatted with Mitsuba's
+    ``gaussian`` filter (stddev 0.5 px, radius 2 px) and each pixel divided by its
+    weights. Its error against the reference is what remains with perfect texture
+    filtering: the jitter and the second blur of Mitsuba's 1-spp reconstruction.
+
+    With ``upsample`` 1 the bilinear interpolation between film pixels blurs the
+    samples once more (a tent one pixel wide): on the plane that floor is 1.27x the
+    one from a 2x reference (see :func:`reference_at_film`).
 
     Parameters
     ----------
-    reference : ndarray, shape (H, W, C)
+    reference : ndarray, shape (upsample * H, upsample * W, C)
+    width : float
+        Footprint standard deviation in film pixels, at least ``0.5 / upsample``.
+    upsample : int
+        Resolution of ``reference`` in film pixels per axis.
+
+    Returns
+    -------
+    ndarray, shape (H, W, C)
     """
+    f = int(upsample)
+    native = 0.5 / f
+    if width < native - 1e-12:
+        raise ValueError(f"width {width} is below the reference's own filter ({native} px)")
+    reference = _gaussian_blur(reference, f * math.sqrt(max(width**2 - native**2, 0.0)))
     rng = np.random.default_rng(seed)
-    h, w, _ = reference.shape
+    big_h, big_w, c = reference.shape
+    h, w = big_h // f, big_w // f
     ys = np.arange(h)[:, None] + rng.random((h, w))
     xs = np.arange(w)[None, :] + rng.random((h, w))
-    # Bilinear interpolation between pixel centres (at i + 0.5), edges clamped.
-    fy, fx = np.clip(ys - 0.5, 0, h - 1), np.clip(xs - 0.5, 0, w - 1)
-    y0, x0 = np.minimum(fy.astype(int), h - 2), np.minimum(fx.astype(int), w - 2)
+    # Bilinear interpolation between the reference's pixel centres (film position
+    # (i + 0.5) / f), edges clamped.
+    fy = np.clip(ys * f - 0.5, 0, big_h - 1)
+    fx = np.clip(xs * f - 0.5, 0, big_w - 1)
+    y0 = np.minimum(fy.astype(int), big_h - 2)
+    x0 = np.minimum(fx.astype(int), big_w - 2)
     ty, tx = (fy - y0)[..., None], (fx - x0)[..., None]
     r = reference
     vals = ((r[y0, x0] * (1 - tx) + r[y0, x0 + 1] * tx) * (1 - ty)
             + (r[y0 + 1, x0] * (1 - tx) + r[y0 + 1, x0 + 1] * tx) * ty)
-    num = np.zeros_like(reference)
+    num = np.zeros((h, w, c))
     den = np.zeros((h, w, 1))
     cy, cx = np.arange(h)[:, None] + 0.5, np.arange(w)[None, :] + 0.5
     for dy in range(-2, 3):
@@ -174,6 +202,56 @@ def exact_prefilter_floor(reference: np.ndarray, seed: int = 0) -> np.ndarray:
             num += wgt[..., None] * sv
             den += wgt[..., None]
     return num / np.maximum(den, 1e-30)
+
+
+def _gaussian_blur(img: np.ndarray, sigma: float, pad: int = 16) -> np.ndarray:
+    """``img`` (H, W, C) convolved with a Gaussian of ``sigma`` pixels, exactly for a
+    band-limited image (a product in the Fourier domain: a kernel sampled on the pixel
+    grid loses most of its variance below a pixel), edges mirrored."""
+    if sigma <= 0:
+        return img
+    p = np.pad(img, ((pad, pad), (pad, pad), (0, 0)), mode="reflect")
+    fy = np.fft.fftfreq(p.shape[0])[:, None]
+    fx = np.fft.rfftfreq(p.shape[1])[None, :]
+    g = np.exp(-2.0 * math.pi**2 * sigma**2 * (fy**2 + fx**2))[..., None]
+    out = np.fft.irfft2(np.fft.rfft2(p, axes=(0, 1)) * g, s=p.shape[:2], axes=(0, 1))
+    return out[pad:-pad, pad:-pad]
+
+
+def reference_at_film(reference: np.ndarray, upsample: int) -> np.ndarray:
+    """A reference rendered at ``upsample`` times the film's resolution, as the film
+    would show it: blurred to the film's 0.5-px Gaussian and interpolated at the film's
+    pixel centres (for ``upsample`` 2, the mean of each 2x2 block)."""
+    f = int(upsample)
+    if f == 1:
+        return reference
+    r = _gaussian_blur(reference, f * math.sqrt(0.25 - (0.5 / f) ** 2))
+    if f % 2:  # film centres fall on the reference's pixel centres
+        return r[f // 2::f, f // 2::f]
+    return 0.25 * (r[f // 2 - 1::f, f // 2 - 1::f] + r[f // 2::f, f // 2 - 1::f]
+                   + r[f // 2 - 1::f, f // 2::f] + r[f // 2::f, f // 2::f])
+
+
+def _edges(scene: Any, sensor: Any, grow: int = 2) -> np.ndarray:
+    """Pixels within ``grow`` pixels (the splat's radius) of a change of shape or of a
+    miss: there the image has geometric edges, aliased at 1 spp whatever the texture."""
+    import drjit as dr
+    import mitsuba as mi
+    from scipy.ndimage import binary_dilation
+
+    w, h = (int(v) for v in sensor.film().size())
+    idx = dr.arange(mi.UInt32, w * h)
+    pos = mi.Point2f((mi.Float(idx % w) + 0.5) / w, (mi.Float(idx // w) + 0.5) / h)
+    ray, _ = sensor.sample_ray(0.0, 0.5, pos, mi.Point2f(0.5))
+    si = scene.ray_intersect(ray)
+    ids = np.where(np.asarray(si.is_valid()),
+                   np.asarray(dr.reinterpret_array(mi.UInt32, si.shape)), 0).reshape(h, w)
+    edge = np.zeros((h, w), dtype=bool)
+    edge[1:] |= ids[1:] != ids[:-1]
+    edge[:-1] |= ids[1:] != ids[:-1]
+    edge[:, 1:] |= ids[:, 1:] != ids[:, :-1]
+    edge[:, :-1] |= ids[:, 1:] != ids[:, :-1]
+    return binary_dilation(edge, iterations=grow) if grow else edge
 
 
 def _geometry(scene: Any, sensor: Any) -> tuple[np.ndarray, np.ndarray]:
@@ -280,20 +358,52 @@ def bench_scene(name: str, res: int = 512, ref_spp: int = 256, time_spp: int = 1
 
         # The texture term alone (no light, no bounce): its reference, its 1-spp
         # renders, and what an exact prefilter would leave under Mitsuba's 1-spp jitter
-        # and Gaussian splatting (exact_prefilter_floor).
+        # and Gaussian splatting (exact_prefilter_floor), per footprint width, from a
+        # reference at twice the resolution (as many samples in all).
+        from ..plugin import FOOTPRINT_STD
+
         alb = _albedo_integrator()
         ref_a = _reference(unf, sensor, ref_spp, integrator=alb)
         a_u = _render(unf, sensor, 1, seed=7, integrator=alb)
         a_f = _render(fil, sensor, 1, seed=7, integrator=alb)
         a_w = _render(wide, sensor, 1, seed=7, integrator=alb)
-        floor = exact_prefilter_floor(ref_a, seed=7)
+        for t in _textures(fil):
+            t.cfg["filter_width"] = LEGACY_WIDTH
+        a_l = _render(fil, sensor, 1, seed=7, integrator=alb)
+        for t in _textures(fil):
+            t.cfg["filter_width"] = FOOTPRINT_STD
+        unf2 = _load(name, 2 * res, "path", "none", sky)
+        sensor2 = unf2.sensors()[0] if afar == 1.0 else _far_sensor(unf2, afar)
+        ref2 = _reference(unf2, sensor2, max(1, ref_spp // 4), passes_spp=4, integrator=alb)
+        ref2_film = reference_at_film(ref2, 2)
+        u_a = rmse_to(a_u, ref_a)
+        by_width = {f"{wd:g}": rmse_to(exact_prefilter_floor(ref2, 7, wd, 2), ref2_film) / u_a
+                    for wd in FLOOR_WIDTHS}
+        edge = _edges(unf, sensor)
+        inner, rim = far & ~edge, far & edge
+
+        def part_ratio(img, mask):
+            if not mask.any():
+                return float("nan")
+            a = np.sqrt(np.mean((img[mask] - ref_a[mask]) ** 2))
+            return float(a / np.sqrt(np.mean((a_u[mask] - ref_a[mask]) ** 2)))
+
+        grid_floor = exact_prefilter_floor(ref_a, seed=7)
         extra["texture_only"] = {
             "far_rmse_filtered": rmse_to(a_f, ref_a),
-            "far_rmse_unfiltered": rmse_to(a_u, ref_a),
-            "far_rmse_ratio": rmse_to(a_f, ref_a) / rmse_to(a_u, ref_a),
-            "far_rmse_ratio_filter_radius_2": rmse_to(a_w, ref_a) / rmse_to(a_u, ref_a),
-            "far_rmse_exact_prefilter": rmse_to(floor, ref_a),
-            "exact_prefilter_ratio": rmse_to(floor, ref_a) / rmse_to(a_u, ref_a),
+            "far_rmse_unfiltered": u_a,
+            "far_rmse_ratio": rmse_to(a_f, ref_a) / u_a,
+            "far_rmse_ratio_filter_radius_2": rmse_to(a_w, ref_a) / u_a,
+            f"far_rmse_ratio_filter_width_{LEGACY_WIDTH:g}": rmse_to(a_l, ref_a) / u_a,
+            "far_rmse_exact_prefilter": rmse_to(exact_prefilter_floor(ref2, 7, FOOTPRINT_STD, 2),
+                                                ref2_film),
+            "exact_prefilter_ratio": by_width[f"{FOOTPRINT_STD:g}"],
+            "exact_prefilter_ratio_by_width": by_width,
+            "exact_prefilter_ratio_pixel_grid": rmse_to(grid_floor, ref_a) / u_a,
+            "reference_noise": rmse_to(ref2_film, ref_a) / math.sqrt(2.0),
+            "far_edge_fraction": float(rim.sum() / max(far.sum(), 1)),
+            "far_rmse_ratio_interior": part_ratio(a_f, inner),
+            "far_rmse_ratio_edges": part_ratio(a_f, rim),
         }
         every = mi.load_dict({"type": "path_footprint", "max_depth": 3, "emitters": "all"})
         e_u = _render(unf, sensor, 1, seed=7, integrator=every)
@@ -302,6 +412,9 @@ def bench_scene(name: str, res: int = 512, ref_spp: int = 256, time_spp: int = 1
             "far_rmse_filtered": rmse(e_f),
             "far_rmse_unfiltered": rmse(e_u),
             "far_rmse_ratio": rmse(e_f) / rmse(e_u),
+            # Against the key's baseline (Mitsuba's path, one emitter, unfiltered): two
+            # changes at once, the estimator's and the filter's.
+            "far_rmse_ratio_over_path": rmse(e_f) / rmse(img_u),
         }
     return extra | {
         "far_rmse_filtered": rmse(img_f),
