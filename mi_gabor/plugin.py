@@ -91,9 +91,10 @@ Procedural Gabor-noise texture (:monosp:`gabor_noise`)
      A footprint widens each kernel; cut at the cells around its unfiltered radius it
      misses impulses, and the filtered value is then not the footprint's average where
      the footprint exceeds the kernel. Up to this radius more cells are visited, until 1 %
-     of the widened kernel's energy is left beyond: 2 brings ``mi-gabor bench
-     --filtering``'s 1-spp texture error on the plane to about what an exact prefilter
-     would leave, at about 1.3-1.6x the 16-spp render time. Default: 1 (fastest).
+     of the widened kernel's energy is left beyond. ``mi-gabor bench --filtering``'s
+     1-spp texture error on the plane, as a fraction of unfiltered: 0.42 at 1, 0.37 at
+     2, 0.34 at 4 (an exact prefilter would leave 0.29); 2 costs about 1.2-1.6x the
+     16-spp render time. Default: 1 (fastest).
 
 Exposed parameters (``mi.traverse``): ``to_uv`` (``uv`` domain, as ``bitmap``'s; not
 differentiable), ``channel<i>.weight`` and ``channel<i>.frequency`` (differentiable), one

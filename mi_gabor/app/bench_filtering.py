@@ -13,9 +13,13 @@ The error at 1 spp has three parts, measured apart on the scenes with sun and sk
 (``decompose``): the lighting's (the sun-only runs show how much the sky's adds), the
 texture's alone (``texture_only``: the primary hit's reflectance, no light, through the
 same footprint), and under the texture's the floor that Mitsuba's 1-spp reconstruction
-leaves even with an exact prefilter (``exact_prefilter_ratio``, see
-:func:`exact_prefilter_floor`). ``emitters_all`` is the same scene rendered by
-``path_footprint`` with next-event estimation over every emitter.
+leaves even with an exact prefilter (``exact_prefilter_ratio``, at the plugin's default
+footprint width, and ``exact_prefilter_ratio_by_width``; see :func:`exact_prefilter_floor`,
+fed with a reference rendered at twice the film's resolution), and the far half split at
+geometric edges (shape changes, grown by the splat's 2 px), where 1-spp aliasing is the
+geometry's. ``emitters_all`` is the same scene rendered by ``path_footprint`` with
+next-event estimation over every emitter (``far_rmse_ratio``, both sides so;
+``far_rmse_ratio_over_path``, against the unfiltered ``path`` of the main keys).
 """
 
 from __future__ import annotations
