@@ -55,8 +55,10 @@ class AnalysisOptions:
     noise_budget : int
         ``"spectral"`` only: most noises over all channels, 0..192; 0 (default) means the
         count of those areas (one noise each, the residual floor included), which the
-        paper method's count, up to two ellipses per area, does not go below: the
-        cost per lookup does not grow.
+        paper method's count, up to two ellipses per area, does not go below, plus up to
+        as many again that each lower the predicted measured distance
+        (:func:`mi_gabor.analysis.spectral_fit.fit_channels`' ``extra``); a value > 0
+        is a hard cap, with no extra noises.
     """
 
     levels: int = 3

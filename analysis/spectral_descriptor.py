@@ -17,7 +17,12 @@ from mi_gabor.measure import hann_periodogram, symmetrize
 from .channel_analysis import ChannelAnalysis
 from .options import AnalysisOptions
 from .spectral_fit import fit_channels
+from .spectral_judge import Judge
 from .spectral_model import noise_theta, theta_noise
+
+#: Noises allowed beyond the base budget (one per proposal), as a fraction of it; each
+#: must improve the judged distances (:func:`.spectral_fit.fit_channels`' ``extra``).
+EXTRA_FRACTION = 1.0
 
 
 def spectral_descriptor(
@@ -60,9 +65,13 @@ def spectral_descriptor(
         ranked = sorted(ch.noises, key=lambda n: -n.weight)
         proposals.append([(noise_theta(n), n.frequency == 0.0) for n in ranked])
     budget = options.noise_budget or max(1, descriptor.n_noises())
-    fits = fit_channels(powers, proposals, budget, mixing=descriptor.color.matrix(),
+    mixing = descriptor.color.matrix()
+    judge = Judge(values, mixing, [ch.cosines for ch in descriptor.channels],
+                  gray=descriptor.example.channels == 1)
+    extra = round(EXTRA_FRACTION * budget) if not options.noise_budget else 0
+    fits = fit_channels(powers, proposals, budget, mixing=mixing,
                         exclude=exclude, max_per_channel=options.max_noises,
-                        progress=progress)
+                        progress=progress, judge=judge, extra=extra)
     return descriptor.replace(channels=tuple(
         Channel(
             () if fit is None else tuple(

@@ -36,6 +36,24 @@ everything stops at the budget, which by default is the number of proposals (one
 area that the paper's selection keeps, and its residual floor), so the cost per lookup is
 not above the paper method's (which fits up to two ellipses per area). Noises left with
 under ``MIN_SHARE`` of their channel's variance are dropped.
+
+Judged by what is measured
+--------------------------
+With a :class:`.spectral_judge.Judge` (the spectral method always passes one), two steps
+look at the distances a synthesis is judged by instead of the Whittle loss: the RGB Welch
+spectra's log-spectrum distance and TV, predicted in closed form *after H* (H spreads a
+channel's energy to the self-convolutions of its spectrum; ignoring it, a fit closer
+before H measured farther after it on half the textures tried).
+
+- **Error-driven budget.** Beyond the base budget, up to ``extra`` more noises, each
+  kept only if it also lowers the predicted log distance by ``JUDGE_GAIN`` without
+  raising the predicted TV; the first that does not ends the extension.
+- **Judged polish.** After the Whittle fit, all noises of all channels are refined
+  jointly (``JUDGED_ITERATIONS`` of L-BFGS-B, analytic gradient through H) on the
+  predicted log distance plus ``JUDGED_TV_WEIGHT`` times the predicted TV, and kept if the
+  log distance drops without the TV rising by more than ``POLISH_TV_SLACK``. It replaces
+  the Whittle fit's fine-grid polish and half its final iterations (the analysis's time
+  stays within its target).
 """
 
 from __future__ import annotations
@@ -49,6 +67,7 @@ from scipy import optimize
 from threadpoolctl import threadpool_limits
 
 from .power_spectrum import smooth
+from .spectral_judge import Judge
 from .spectral_model import HANN_WIDENING, N_PARAMS, SpectralGrid, pool
 
 #: Floor added to the spectra in the loss, relative to the channel's mean power (the
@@ -56,6 +75,17 @@ from .spectral_model import HANN_WIDENING, N_PARAMS, SpectralGrid, pool
 EPS = 1e-3
 #: Smallest relative decrease of a channel's log-spectrum error that a new noise must bring.
 MIN_GAIN = 0.03
+#: A noise beyond the base budget must lower the predicted RGB log-spectrum distance
+#: (:mod:`.spectral_judge`) by this fraction, and may raise the predicted TV by at most
+#: ``JUDGE_TV_SLACK`` (relative).
+JUDGE_GAIN = 0.03
+JUDGE_TV_SLACK = 0.0
+#: L-BFGS iterations of the final joint polish on the judge's predicted distance, H
+#: included (0: none); it is kept if the predicted TV rises by at most POLISH_TV_SLACK.
+JUDGED_ITERATIONS = 12
+POLISH_TV_SLACK = 0.05
+#: Weight of the predicted TV beside the log distance in the polish's loss.
+JUDGED_TV_WEIGHT = 1.0
 #: Noises holding less than this share of their channel's variance are dropped.
 MIN_SHARE = 2e-3
 #: L-BFGS iterations for a new noise alone, for the joint refinement after each new
@@ -63,6 +93,8 @@ MIN_SHARE = 2e-3
 NEW_ITERATIONS = 30
 GROW_ITERATIONS = 10
 FINAL_ITERATIONS = 100
+#: The same when the judged polish follows (which takes the time of the other half).
+FINAL_ITERATIONS_JUDGED = 50
 #: L-BFGS-B stops when an iteration lowers the loss (a sum over the bins) by less than
 #: this fraction: 1e-3 of a unit on a 32 x 32 grid, where one example's periodogram
 #: moves it by tens of units (its default, 2e-9, spent half the final fit's
@@ -276,6 +308,108 @@ class _Channel:
         return ChannelFit(thetas, cen, err, [*self.fit.history, err]), err
 
 
+def _extend(chans, active, judge, extra, min_gain, max_per_channel) -> int:
+    """Noises beyond the base budget, each kept only if the judged distances improve.
+
+    The channel with the largest error tries its next proposal, else a residual blob;
+    the new fit is kept when it passes ``min_gain`` on the channel's own error and the
+    judge's predicted RGB log-spectrum distance drops by ``JUDGE_GAIN`` with the TV up
+    by at most ``JUDGE_TV_SLACK``. A channel that fails stops growing. Returns the
+    number of noises added."""
+    spectra = [judge.channel_spectrum_h(c.fit.thetas, k) if c is not None and c in active
+               else None for k, c in enumerate(chans)]
+    log_d, tv = judge.distances(spectra)
+    open_ = [c for c in active if len(c.fit.thetas) < max_per_channel]
+    added = 0
+    while added < extra and open_:
+        c = max(open_, key=lambda ch: ch.fit.error)
+        k = chans.index(c)
+        accepted = False
+        while not accepted:
+            prop = c.proposals.pop(0) if c.proposals else None
+            fit, err = c.try_add(prop if prop is not None else c.residual_proposal())
+            if err < c.fit.error * (1.0 - min_gain):
+                trial = list(spectra)
+                trial[k] = judge.channel_spectrum_h(fit.thetas, k)
+                new_log, new_tv = judge.distances(trial)
+                if (new_log < log_d * (1.0 - JUDGE_GAIN)
+                        and new_tv <= tv * (1.0 + JUDGE_TV_SLACK)):
+                    c.fit, spectra, log_d, tv = fit, trial, new_log, new_tv
+                    accepted = True
+            if prop is None:
+                break
+        if accepted:
+            added += 1
+            if len(c.fit.thetas) >= max_per_channel:
+                open_.remove(c)
+        else:
+            # One failed try ends the extension: each costs a fit, and the channel with
+            # the largest error failing says the others will not gain more.
+            break
+    return added
+
+
+def _judged_polish(chans, final, judge, iterations):
+    """All channels' noises refined jointly on the judge's predicted log-spectrum
+    distance (the RGB Welch spectra the synthesis is measured by), from the Whittle fit.
+
+    Kept only where it lowers that distance; bounds and scales are the fit's."""
+    idx = [k for k, f in enumerate(final) if f is not None]
+    if not idx:
+        return final
+    frees, fulls, scales, bounds = [], [], [], []
+    for k in idx:
+        c, (thetas, centred) = chans[k], final[k]
+        n = len(thetas)
+        free = np.ones((n, N_PARAMS), bool)
+        free[centred, 1:3] = False
+        free = free.ravel()
+        sc = np.tile(c.scale_one, n)[free]
+        frees.append(free)
+        fulls.append(np.asarray(thetas, float).ravel())
+        scales.append(sc)
+        bounds += [(None if lo is None else lo / s, None if hi is None else hi / s)
+                   for (lo, hi), s in zip((b for b, f in zip(c.bounds_one * n, free) if f), sc)]
+    sizes = np.cumsum([0] + [int(f.sum()) for f in frees])
+
+    def unpack(y):
+        thetas = []
+        for i in range(len(idx)):
+            full = fulls[i].copy()
+            full[frees[i]] = y[sizes[i]:sizes[i + 1]] * scales[i]
+            thetas.append(full.reshape(-1, N_PARAMS))
+        return thetas
+
+    def loss(y):
+        th = unpack(y)
+        all_th = [np.zeros((0, N_PARAMS))] * len(final)
+        for i, k in enumerate(idx):
+            all_th[k] = th[i]
+        value, grads = judge.loss_h(all_th, JUDGED_TV_WEIGHT)
+        g = np.concatenate([grads[k].ravel()[frees[i]] * scales[i] for i, k in enumerate(idx)])
+        return value, g
+
+    y0 = np.concatenate([f[fr] / s for f, fr, s in zip(fulls, frees, scales)])
+    start = loss(y0)[0]
+    res = optimize.minimize(loss, y0, jac=True, method="L-BFGS-B", bounds=bounds,
+                            options={"maxiter": iterations})
+    if not res.fun < start:
+        return final
+    before = [np.zeros((0, N_PARAMS))] * len(final)
+    after = list(before)
+    for k, th in zip(idx, unpack(res.x), strict=True):
+        before[k], after[k] = final[k][0], th
+    (log_a, tv_a), (log_b, tv_b) = judge.judged(after), judge.judged(before)
+    # The loss is the log distance alone: a step that buys it with energy at the wrong
+    # frequencies (the TV) is not taken.
+    if not (log_a < log_b and tv_a <= tv_b * (1.0 + POLISH_TV_SLACK)):
+        return final
+    out = list(final)
+    for k, th in zip(idx, unpack(res.x), strict=True):
+        out[k] = (th, final[k][1])
+    return out
+
+
 def _overlap(theta: np.ndarray) -> float:
     """``exp(-c^T C^-1 c / 2)`` of a packed noise: how much its two lobes overlap at 0."""
     _, cx, cy, ls1, ls2, phi = theta
@@ -294,6 +428,8 @@ def fit_channels(
     max_per_channel: int = 64,
     min_gain: float = MIN_GAIN,
     progress: Callable[[float], None] | None = None,
+    judge: Judge | None = None,
+    extra: int = 0,
 ) -> list[ChannelFit | None]:
     """Fit noises to every channel's spectrum, sharing one budget of noises.
 
@@ -321,6 +457,12 @@ def fit_channels(
         Most noises of one channel.
     progress : callable, optional
         ``progress(fraction)``.
+    judge : Judge, optional
+        Predicts the distances the synthesis is judged by (:mod:`.spectral_judge`).
+    extra : int
+        Noises allowed beyond ``budget``, each only if it lowers the judge's predicted
+        log-spectrum distance by ``JUDGE_GAIN`` (relative) without raising its TV by
+        more than ``JUDGE_TV_SLACK`` (and passes ``min_gain`` on its channel's error).
 
     Returns
     -------
@@ -330,11 +472,11 @@ def fit_channels(
     # cost (measured: 3 s of 8 on a busy 2-core machine, 0.01 s on one thread).
     with threadpool_limits(limits=1, user_api="blas"):
         return _fit_channels(powers, proposals, budget, mixing, exclude, max_per_channel,
-                             min_gain, progress)
+                             min_gain, progress, judge, extra)
 
 
 def _fit_channels(powers, proposals, budget, mixing, exclude, max_per_channel, min_gain,
-                  progress):
+                  progress, judge=None, extra=0):
     if exclude is None:
         exclude = [None] * len(powers)
     chans = [None if p is None else _Channel(p, list(q), x)
@@ -384,17 +526,31 @@ def _fit_channels(powers, proposals, budget, mixing, exclude, max_per_channel, m
             used += 1
         if progress is not None:
             progress(min(1.0, used / budget))
-    out: list[ChannelFit | None] = []
+    if judge is not None and extra > 0:
+        used += _extend(chans, active, judge, budget + extra - used, min_gain,
+                        max_per_channel)
+    final = []
     for c in chans:
         if c is None or not len(c.fit.thetas):
-            out.append(None)
+            final.append(None)
             continue
         # Converged on the coarse grid (cheap), polished on the fine one (where a
         # narrow peak's width is resolved).
-        thetas = c.optimise(c.fit.thetas, c.fit.centred, FINAL_ITERATIONS)
+        thetas = c.optimise(c.fit.thetas, c.fit.centred,
+                            FINAL_ITERATIONS if judge is None else FINAL_ITERATIONS_JUDGED)
         thetas, centred = c.centre_drifted(thetas, c.fit.centred, GROW_ITERATIONS)
-        if c.fine is not c.coarse:
+        # (With a judge, its polish on the metric's own grid replaces the fine one.)
+        if c.fine is not c.coarse and judge is None:
             thetas = c.optimise(thetas, centred, FINE_ITERATIONS, lv=c.fine)
+        final.append((thetas, centred))
+    if judge is not None and JUDGED_ITERATIONS > 0:
+        final = _judged_polish(chans, final, judge, JUDGED_ITERATIONS)
+    out: list[ChannelFit | None] = []
+    for c, fc in zip(chans, final):
+        if fc is None:
+            out.append(None)
+            continue
+        thetas, centred = fc
         keep = np.exp(thetas[:, 0]) >= MIN_SHARE * c.variance
         if not keep.any():
             keep[np.argmax(thetas[:, 0])] = True

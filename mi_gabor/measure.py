@@ -238,12 +238,13 @@ def welch_spectrum(image: np.ndarray, crop: int) -> np.ndarray:
     spectrum : ndarray, shape (C, crop, crop)
         Unshifted (DC at [0, 0], ``np.fft.fftfreq`` order: fy along axis 1, fx along 2).
     """
-    from scipy.signal.windows import hann  # here: scipy.signal costs ~0.5 s to import
-
     img = as_channels(image)
     H, W, _ = img.shape
     ys, xs = _starts(H, crop), _starts(W, crop)
-    win = np.outer(hann(crop, sym=False), hann(crop, sym=False))
+    # The periodic Hann window (scipy's hann(crop, sym=False)), written out: importing
+    # scipy.signal costs half a second, which the analysis (it calls this) cannot spare.
+    hann = 0.5 - 0.5 * np.cos(2.0 * np.pi * np.arange(crop) / crop)
+    win = np.outer(hann, hann)
     views = np.lib.stride_tricks.sliding_window_view(img, (crop, crop), axis=(0, 1))
     crops = views[ys][:, xs].reshape(-1, img.shape[2], crop, crop)  # (K, C, c, c)
     mean = np.einsum("kcij,ij->kc", crops, win) / win.sum()
