@@ -250,15 +250,18 @@ def gabor_noise(
         radius_cells = dr.maximum(UInt32(radius_cells), k)
     # Carrier in cycles per sub-cell side.
     f_sub = None if carrier is None else [f * side for f in carrier]
-    quad = None
+    chol = neg_chol = neg_f = None
     if envelope is not None:
-        # -log2(e) Q in sub-cell units (d = side * d_sub), off-diagonal terms doubled once
-        # here, row by row: exp(-d^T Q d) = 2^(sum_i d_i sum_{j >= i} quad[i][j] d_j).
-        scale = side * side * -math.log2(math.e)
-        quad, it = [[] for _ in range(dim)], iter(envelope)
-        for i_ in range(dim):
-            for j_ in range(i_, dim):
-                quad[i_].append(next(it) * (scale if i_ == j_ else 2.0 * scale))
+        # exp(-d^T Q d) = 2^(-|U d|^2) with U^T U = log2(e) Q in sub-cell units (d = side
+        # d_sub): U, upper triangular, whitens the envelope. A sub-cell's whitened point
+        # U rel is computed once (see ``local``), and an impulse's |U (rel - u)|^2 costs
+        # D (D + 1) / 2 FMAs and D for the squares: 2 operations fewer per impulse in 2D
+        # (3 in 3D) than the quadratic form of d = rel - u.
+        scale = side * side * math.log2(math.e)
+        chol = _cholesky_upper([x * scale for x in envelope], dim)
+        neg_chol = [[-u for u in row] for row in chol]
+        if f_sub is not None:
+            neg_f = [-f for f in f_sub]
 
     # Impulses per sub-cell: `base`, plus one with probability rem / n_sub (so that the
     # density is N / r^D exactly, in expectation, whatever N).
@@ -276,42 +279,51 @@ def gabor_noise(
     env_slope = 2.0 * math.log(2.0) * exp2_scale
 
     def impulse(i, rng, words, rel, keep, acc):
-        """Impulse ``i`` of a sub-cell (rel: point relative to the sub-cell, plus 1).
-        ``acc`` is the value, or with ``gradient`` the tuple (value, d/dd_0, ...)."""
-        d = []
-        for r in rel:
+        """Impulse ``i`` of a sub-cell (rel: point relative to the sub-cell, plus 1; with
+        an envelope, what ``local`` makes of it). ``acc`` is the value, or with
+        ``gradient`` the tuple (value, d/dd_0, ...)."""
+        us = []
+        for _ in range(dim):
             rng = rng * _LCG_MUL + _LCG_ADD
-            u = dr.reinterpret_array(Float, (rng >> 9) | 0x3F800000)  # uniform in [1, 2)
-            d.append(r - u)
-        if quad is None:
+            us.append(dr.reinterpret_array(Float, (rng >> 9) | 0x3F800000))  # in [1, 2)
+        if chol is None:
+            d = [r - u for r, u in zip(rel, us)]
             r2 = d[0] * d[0]
             for dk in d[1:]:
                 r2 = dr.fma(dk, dk, r2)
             value = env = _exp2(r2 * exp2_scale, Float, Int32)
             within = r2 < limit2
         else:
-            form = None
-            for i_ in range(dim - 1, -1, -1):
-                row = quad[i_][0] * d[i_]
-                for q, dj in zip(quad[i_][1:], d[i_ + 1:]):
-                    row = dr.fma(q, dj, row)
-                form = row * d[i_] if form is None else dr.fma(row, d[i_], form)
+            raw, white, f_rel = rel
+            # d = raw - u only where a sampler's per-impulse carrier needs it.
+            d = None if raw is None else [r - u for r, u in zip(raw, us)]
+            s2 = None
+            for i_ in range(dim):
+                w = white[i_]  # (U (rel - u))_i
+                for nu, u in zip(neg_chol[i_], us[i_:]):
+                    w = dr.fma(nu, u, w)
+                s2 = w * w if s2 is None else dr.fma(w, w, s2)
             # A filtered kernel is cut where its envelope falls to TRUNCATION of its
             # peak, as the unfiltered one (without footprint: |d| < r), within the
             # sub-cells visited; no |d| then (3 operations fewer per impulse). Where
             # the kernel reaches, the exponent is in [log2(TRUNCATION), 0]; lanes
-            # outside are discarded below whatever _exp2 gives them.
-            value = env = _exp2(form, Float, Int32)
-            within = form > math.log2(TRUNCATION)
+            # outside are discarded below whatever _exp2_neg gives them.
+            value = env = _exp2_neg(s2, Float, Int32)
+            within = s2 < -math.log2(TRUNCATION)
         f_imp = f_sub
         if sampler is not None:  # this impulse's carrier (per sub-cell side), phase, weight
             rng, f_imp, phase, amp = sampler(rng)
             f_imp = [f * side for f in f_imp]
             env = env * amp
         if f_imp is not None:
-            phase = f_imp[0] * d[0] if sampler is None else dr.fma(f_imp[0], d[0], phase)
-            for fk, dk in zip(f_imp[1:], d[1:]):
-                phase = dr.fma(fk, dk, phase)
+            if sampler is None and chol is not None:  # f . (rel - u), f . rel per sub-cell
+                phase = f_rel
+                for nf, u in zip(neg_f, us):
+                    phase = dr.fma(nf, u, phase)
+            else:
+                phase = f_imp[0] * d[0] if sampler is None else dr.fma(f_imp[0], d[0], phase)
+                for fk, dk in zip(f_imp[1:], d[1:]):
+                    phase = dr.fma(fk, dk, phase)
             value = env * _cos_2pi(phase, Float)
         # Random sign from bit 31 - (i mod 16) of the sub-cell's sign word.
         sign = (words << (i % 16)) & 0x80000000
@@ -385,10 +397,61 @@ def gabor_noise(
         # The sub-cell's seed is a third of the work per sub-cell: a cheaper mix (mean
         # periodograms over 32 seeds unchanged; a one-multiply one correlated the signs
         # of neighbouring sub-cells and lost half of a sparse noise's variance).
+        row = None if chol is None else row_local(rel_rows)
         for ox in range(-k, k + 1):
             hc = _mix_u32(h ^ (cell_u[0] + (ox & 0xFFFFFFFF)))
-            acc = sub_cell(hc, [frac1[0] - float(ox), *rel_rows], acc)
+            rel = [frac1[0] - float(ox), *rel_rows] if chol is None or sampler else None
+            acc = sub_cell(hc, rel if chol is None else row(ox, rel), acc)
         return c + 1, acc
+
+    def row_local(rel_rows):
+        """For a row of sub-cells (offsets ``rel_rows`` along the axes but x): a function
+        of the x offset ``ox`` (and the sub-cell's rel, or None) giving what ``impulse``
+        needs with an envelope: (rel, U rel, f . rel), at one FMA per sub-cell and
+        component that depends on x."""
+        # U rel = U[:, 0] (frac_x - ox) + U[:, 1:] rel_rows: only row 0 of U sees x.
+        rest0 = None
+        for uj, rj in zip(chol[0][1:], rel_rows):
+            rest0 = uj * rj if rest0 is None else dr.fma(uj, rj, rest0)
+        at0 = dr.fma(chol[0][0], frac1[0], rest0)
+        others = []
+        for i_ in range(1, dim):
+            acc_i = None
+            for uj, rj in zip(chol[i_], rel_rows[i_ - 1:]):
+                acc_i = uj * rj if acc_i is None else dr.fma(uj, rj, acc_i)
+            others.append(acc_i)
+        f_at0 = None
+        if f_sub is not None:
+            f_at0 = f_sub[0] * frac1[0]
+            for fj, rj in zip(f_sub[1:], rel_rows):
+                f_at0 = dr.fma(fj, rj, f_at0)
+
+        def at(ox, rel):
+            if ox == 0:
+                return rel, [at0, *others], f_at0
+            white0 = dr.fma(chol[0][0], -float(ox), at0)
+            f_rel = None if f_at0 is None else dr.fma(f_sub[0], -float(ox), f_at0)
+            return rel, [white0, *others], f_rel
+
+        return at
+
+    def local(rel):
+        """What ``impulse`` needs of a sub-cell at ``rel`` (any offset): rel itself, or
+        with an envelope (rel, U rel, f . rel)."""
+        if chol is None:
+            return rel
+        white = []
+        for i_ in range(dim):
+            acc_i = None
+            for uj, rj in zip(chol[i_], rel[i_:]):
+                acc_i = uj * rj if acc_i is None else dr.fma(uj, rj, acc_i)
+            white.append(acc_i)
+        f_rel = None
+        if f_sub is not None:
+            f_rel = f_sub[0] * rel[0]
+            for fj, rj in zip(f_sub[1:], rel[1:]):
+                f_rel = dr.fma(fj, rj, f_rel)
+        return (rel if sampler is not None else None), white, f_rel
 
     width = dr.width(y[0])
     init = tuple(dr.zeros(Float, width) for _ in range(dim + 1)) if gradient else (
@@ -427,8 +490,8 @@ def gabor_noise(
             max_iterations=-1,
         )
     if radius_cells is not None:
-        acc = _ring(seed, cell_u, frac1, k, radius_cells, active, acc, sub_cell, Float,
-                    UInt32, Int32)
+        acc = _ring(seed, cell_u, frac1, k, radius_cells, active, acc,
+                    lambda h, rel, acc: sub_cell(h, local(rel), acc), Float, UInt32, Int32)
     if gradient:  # per sub-cell side -> per noise-space unit
         return acc[0], [g * inv_side for g in acc[1:]]
     return acc
@@ -474,6 +537,30 @@ def _ring(seed, cell_u, frac1, k, reach, active, acc, sub_cell, Float, UInt32, I
     return acc
 
 
+def _cholesky_upper(p: Sequence[Any], dim: int) -> list[list[Any]]:
+    """Upper-triangular ``U`` with ``U^T U = P``, of a symmetric positive-definite ``P``
+    given as its upper triangle row by row; row ``i`` of the result holds
+    ``U[i, i:]``. A degenerate pivot is clamped to a tiny positive value."""
+    it = iter(p)
+    P = [[None] * dim for _ in range(dim)]
+    for i in range(dim):
+        for j in range(i, dim):
+            P[i][j] = next(it)
+    U = [[None] * dim for _ in range(dim)]
+    for i in range(dim):
+        piv = P[i][i]
+        for k in range(i):
+            piv = dr.fma(-U[k][i], U[k][i], piv)
+        inv = dr.rsqrt(dr.maximum(piv, 1e-30))
+        U[i][i] = piv * inv
+        for j in range(i + 1, dim):
+            v = P[i][j]
+            for k in range(i):
+                v = dr.fma(-U[k][i], U[k][j], v)
+            U[i][j] = v * inv
+    return [U[i][i:] for i in range(dim)]
+
+
 def _flip_sign(value: Any, sign_bit: Any, Float: Any, UInt32: Any) -> Any:
     """``-value`` where ``sign_bit`` (0 or 0x80000000) is set: one XOR on the bits, or a
     select when derivatives flow through ``value`` (bit casts have none)."""
@@ -494,6 +581,18 @@ def _exp2(x: Any, Float: Any, Int32: Any) -> Any:
     for c in _EXP2_C[3::-1]:
         p = dr.fma(p, t, c)
     bits = dr.reinterpret_array(Int32, p) + (Int32(n) << 23)
+    return dr.reinterpret_array(Float, bits)
+
+
+def _exp2_neg(s: Any, Float: Any, Int32: Any) -> Any:
+    """2^-s for s in [0, 60], as :func:`_exp2` (the same polynomial) without negating s:
+    round, ``t = n - s`` in [-1/2, 1/2], the exponent subtracted from the bits."""
+    n = dr.round(s)
+    t = n - s
+    p = dr.fma(t, _EXP2_C[5], _EXP2_C[4])
+    for c in _EXP2_C[3::-1]:
+        p = dr.fma(p, t, c)
+    bits = dr.reinterpret_array(Int32, p) - (Int32(n) << 23)
     return dr.reinterpret_array(Float, bits)
 
 

@@ -131,3 +131,27 @@ def test_rows_are_not_built_inside_a_symbolic_scope():
     dr.while_loop((m.UInt32(0),), lambda i: i < 1, body)
     assert seen and all(t is None for t in seen)
     assert tex._noise_table(arr, 2) is not None
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_anisotropic_filtered_noise_is_the_footprint_average(dim):
+    # The filtered kernel's envelope is whitened per lane (noise._cholesky_upper): with
+    # a rotated, stretched noise and a sheared footprint every entry of Q matters.
+    # Oracle: the mean of point values over Gaussian samples of the footprint.
+    noise = GaborNoise(1.0, 0.0, 0.0, (2.5, 1.0), 0.7, 0.12, 4)
+    tex = ProceduralTexture(gray_descriptor([noise]))
+    tex.filter_radius = 3.0
+    n, samples = 800, 1024
+    rng = np.random.default_rng(2)
+    centre = rng.uniform(0, 300, (dim, n)).astype(np.float32)
+    axes = np.array([[2.5, 1.5, 0.7][:dim], [-0.8, 1.0, -0.9][:dim]], dtype=np.float32)
+    z = rng.standard_normal((2, samples)).astype(np.float32)
+    pts = centre[:, :, None] + np.einsum("ad,as->ds", axes, z)[:, None, :]
+    oracle = np.asarray(tex.noise_sum([m.Float(p.ravel()) for p in pts])[0])
+    oracle = oracle.reshape(n, samples).mean(1)
+    fp = [[m.Float(float(c)) for c in axis] for axis in axes]
+    v = np.asarray(tex.noise_sum([m.Float(c) for c in centre], fp)[0])
+    # Measured 0.034 (2D), 0.026 (3D), a mirrored footprint 0.25; the oracle's own
+    # error is about 1 / sqrt(1024) of the point values' std 1.
+    assert np.sqrt(np.mean((v - oracle) ** 2)) < 0.045
+    assert np.corrcoef(v, oracle)[0, 1] > 0.99  # measured 0.999; a mirrored footprint 0.94
