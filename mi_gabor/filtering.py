@@ -363,24 +363,31 @@ def pack_corners(tables: Sequence[np.ndarray]) -> np.ndarray:
     return np.concatenate(corners, axis=-1).ravel()
 
 
-def table_lookup(packed: Any, n_tables: int, v: Any, s: Any, lo: Any, hi: Any,
-                 s_max: float, n: int, rows: int) -> list[Any]:
+def table_lookup(packed: Any, n_tables: int, v: Any, s: Any, lo: Any, v_scale: Any,
+                 s_scale: Any, n: int, rows: int) -> list[Any]:
     """Bilinear lookups at (value ``v``, std ``s``) of ``n_tables`` tables from
-    :func:`prefiltered_histogram` (``rows`` stds by ``n`` columns over ``[lo, hi]``),
-    packed by :func:`pack_corners`; values and stds beyond the tables are clamped to
-    their edges."""
+    :func:`prefiltered_histogram` (``rows`` stds by ``n`` columns), packed by
+    :func:`pack_corners`: column ``(v - lo) v_scale``, row ``s s_scale``, with
+    ``v_scale = (n - 1) / (hi - lo)`` and ``s_scale = (rows - 1) / s_max`` (see
+    :func:`table_scales`); values and stds beyond the tables are clamped to their edges."""
     Float = type(v)
     UInt32 = dr.uint32_array_t(Float)
-    t = dr.clip((v - lo) / (hi - lo) * (n - 1), 0.0, n - 1)
+    t = dr.clip((v - lo) * v_scale, 0.0, n - 1)
     i0 = dr.minimum(UInt32(t), n - 2)
     fi = t - Float(i0)
-    u = dr.clip(s * ((rows - 1) / s_max), 0.0, rows - 1)
+    u = dr.clip(s * s_scale, 0.0, rows - 1)
     j0 = dr.minimum(UInt32(u), rows - 2)
     fj = u - Float(j0)
     size = 4 * n_tables
     c = dr.gather(_array_x(Float), packed, j0 * (n - 1) + i0, shape=(size, dr.width(v)))
     return [dr.lerp(dr.lerp(c[4 * k], c[4 * k + 1], fi), dr.lerp(c[4 * k + 2], c[4 * k + 3], fi),
                     fj) for k in range(n_tables)]
+
+
+def table_scales(lo: float, hi: float, s_max: float, n: int, rows: int) -> tuple[float, float]:
+    """``(v_scale, s_scale)`` of :func:`table_lookup` for a table over ``[lo, hi]`` and
+    stds up to ``s_max``: multiplications instead of divisions per lookup."""
+    return (n - 1) / (hi - lo), (rows - 1) / s_max
 
 
 def _array_x(Float: Any) -> Any:
@@ -413,8 +420,10 @@ def prefiltered_srgb_to_linear(c: Any, std: Any) -> Any:
     Exact decoding plus a tabulated correction that is exactly 0 at ``std = 0``, so
     without a footprint the result is :func:`srgb_to_linear`'s to the bit.
     """
-    (corr,) = table_lookup(srgb_table(dr.backend_v(c)), 1, c, std, SRGB_RANGE[0],
-                           SRGB_RANGE[1], SRGB_STD_MAX, SRGB_BINS, PREFILTER_STDS)
+    lo, hi = SRGB_RANGE
+    (corr,) = table_lookup(srgb_table(dr.backend_v(c)), 1, c, std, lo,
+                           *table_scales(lo, hi, SRGB_STD_MAX, SRGB_BINS, PREFILTER_STDS),
+                           SRGB_BINS, PREFILTER_STDS)
     return srgb_to_linear(c) + corr
 
 

@@ -243,7 +243,7 @@ class ProceduralTexture:
         self.unroll_rows = True
         self._packed: dict[Any, list[_ChannelArrays]] = {}
         self._color: dict[Any, tuple[Any, Any]] = {}
-        self._prefilter: dict[Any, list[tuple[Any, float]]] = {}
+        self._prefilter: dict[Any, list[tuple[Any, Any]]] = {}
 
     # ------------------------------------------------------------------ packing
 
@@ -638,13 +638,11 @@ class ProceduralTexture:
         if removed is None:
             return [self._histogram(v, arr) for v, arr in zip(sums, self._arrays(backend))], None
         means, variances = [], []
-        for v, s, arr, (packed, s_max) in zip(
-            sums, removed, self._arrays(backend), self._prefilter_tables(backend)
-        ):
-            lo = dr.gather(type(v), arr.hist_range, dr.uint32_array_t(type(v))(0))
-            hi = dr.gather(type(v), arr.hist_range, dr.uint32_array_t(type(v))(1))
-            m, m2 = _filtering.table_lookup(packed, 2, v, s, lo, hi, s_max, HISTOGRAM_BINS,
-                                            _filtering.PREFILTER_STDS)
+        for v, s, (packed, affine) in zip(sums, removed, self._prefilter_tables(backend)):
+            UInt32 = dr.uint32_array_t(type(v))
+            lo, v_scale, s_scale = (dr.gather(type(v), affine, UInt32(i)) for i in range(3))
+            m, m2 = _filtering.table_lookup(packed, 2, v, s, lo, v_scale, s_scale,
+                                            HISTOGRAM_BINS, _filtering.PREFILTER_STDS)
             means.append(m)
             variances.append(dr.maximum(m2 - m * m, 0.0))
         return means, variances
@@ -687,7 +685,7 @@ class ProceduralTexture:
         for dim in dims:
             self._noise_table(arr, dim)
 
-    def _prefilter_tables(self, backend: Any) -> list[tuple[Any, float]]:
+    def _prefilter_tables(self, backend: Any) -> list[tuple[Any, Any]]:
         # Built on the first filtered evaluation only (a few ms per channel); H is not a
         # traversed parameter, so the tables never go stale.
         if backend not in self._prefilter:
@@ -700,7 +698,11 @@ class ProceduralTexture:
                 t2, _ = _filtering.prefiltered_histogram(h * h, rng)
                 # E[H] and E[H^2] side by side: one packet gather per lookup.
                 packed = _opaque(m.Float, _filtering.pack_corners([t1, t2]), np.float32)
-                tabs.append((packed, s_max))
+                # Where a lookup falls, as opaque values (literals would make the
+                # kernel depend on the histogram's range).
+                scales = _filtering.table_scales(rng[0], rng[1], s_max, HISTOGRAM_BINS,
+                                                 _filtering.PREFILTER_STDS)
+                tabs.append((packed, _opaque(m.Float, [rng[0], *scales], np.float32)))
             self._prefilter[backend] = tabs
         return self._prefilter[backend]
 

@@ -52,8 +52,8 @@ def test_packed_table_lookup_is_the_bilinear_interpolation():
     v = rng.uniform(-3.0, 4.0, 5000)  # beyond the range on both sides: clamped
     s = rng.uniform(0.0, 1.0, 5000)
     packed = m.Float(filtering.pack_corners([t1, t2]).tolist())
-    got = filtering.table_lookup(packed, 2, m.Float(v), m.Float(s), m.Float(lo), m.Float(hi),
-                                 s_max, 17, 9)
+    got = filtering.table_lookup(packed, 2, m.Float(v), m.Float(s), m.Float(lo),
+                                 *filtering.table_scales(lo, hi, s_max, 17, 9), 17, 9)
     for table, g in zip((t1, t2), got):
         np.testing.assert_allclose(np.asarray(g), _bilinear(table, v, s, lo, hi, s_max),
                                    atol=2e-5)  # float32 positions
