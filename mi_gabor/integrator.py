@@ -18,8 +18,10 @@ sky, the 1-spp error of a constant-reflectance plane falls from 0.144 to 0.051, 
 emitter. All BSDF work of a vertex (every emitter's ``eval_pdf`` and the
 ``eval_pdf_sample``) is one virtual call (``dr.dispatch``): inside it the interaction is
 one set of variables, so a texture's per-interaction cache evaluates a Python texture once
-per vertex, not once per emitter (separate calls hand it fresh copies; that cost 1.55x the
-16-spp render time of ``one`` on that scene, now 1.02x; same image to 4e-7).
+per vertex, not once per emitter (separate calls hand it fresh copies). 16-spp render
+time over ``one``, two runs: 1.46-1.55x before, 0.99-1.02x now on that scene; 1.18-1.31x
+before, 1.09-1.15x now on ``scenes/solid.xml`` from afar (several BSDFs, more shadow
+rays); same image to 4e-7.
 
 .. pluginparameters::
 
