@@ -71,7 +71,8 @@ def spectral_descriptor(
     extra = round(EXTRA_FRACTION * budget) if not options.noise_budget else 0
     fits = fit_channels(powers, proposals, budget, mixing=mixing,
                         exclude=exclude, max_per_channel=options.max_noises,
-                        progress=progress, judge=judge, extra=extra)
+                        progress=progress, judge=judge, extra=extra,
+                        cap=lambda: _paper_count(values, channels, options))
     return descriptor.replace(channels=tuple(
         Channel(
             () if fit is None else tuple(
@@ -82,3 +83,23 @@ def spectral_descriptor(
         )
         for ch, fit in zip(descriptor.channels, fits)
     ))
+
+
+def _paper_count(values: np.ndarray, channels: Sequence[ChannelAnalysis],
+                 options: AnalysisOptions) -> int:
+    """How many noises the paper method (``method="paper"``: the XOR search, up to
+    ``max_ellipses_per_area`` ellipses per area) gives this example: the cost per
+    lookup that the extra noises may not exceed."""
+    from .channel_analysis import analyze_channel
+    from .ellipse_fit import fit_ellipses
+    from .stages import StageClock
+
+    clock = StageClock({}, None)
+    n = values.shape[2]
+    return sum(
+        0 if ch.skipped else len(analyze_channel(
+            values[..., c], levels=options.levels,
+            max_ellipses=options.max_ellipses_per_area, min_gain=options.min_gain,
+            max_noises=options.max_noises, clock=clock, which=(c, n),
+            fitter=fit_ellipses).blobs)
+        for c, ch in enumerate(channels))

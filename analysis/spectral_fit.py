@@ -308,7 +308,7 @@ class _Channel:
         return ChannelFit(thetas, cen, err, [*self.fit.history, err]), err
 
 
-def _extend(chans, active, judge, extra, min_gain, max_per_channel) -> int:
+def _extend(chans, active, judge, extra, min_gain, max_per_channel, room=None) -> int:
     """Noises beyond the base budget, each kept only if the judged distances improve.
 
     The channel with the largest error tries its next proposal, else a residual blob;
@@ -334,6 +334,10 @@ def _extend(chans, active, judge, extra, min_gain, max_per_channel) -> int:
                 new_log, new_tv = judge.distances(trial)
                 if (new_log < log_d * (1.0 - JUDGE_GAIN)
                         and new_tv <= tv * (1.0 + JUDGE_TV_SLACK)):
+                    if room is not None:  # asked once, when it first matters
+                        extra, room = min(extra, room()), None
+                        if added >= extra:
+                            return added
                     c.fit, spectra, log_d, tv = fit, trial, new_log, new_tv
                     accepted = True
             if prop is None:
@@ -430,6 +434,7 @@ def fit_channels(
     progress: Callable[[float], None] | None = None,
     judge: Judge | None = None,
     extra: int = 0,
+    cap: Callable[[], int] | None = None,
 ) -> list[ChannelFit | None]:
     """Fit noises to every channel's spectrum, sharing one budget of noises.
 
@@ -463,6 +468,10 @@ def fit_channels(
         Noises allowed beyond ``budget``, each only if it lowers the judge's predicted
         log-spectrum distance by ``JUDGE_GAIN`` (relative) without raising its TV by
         more than ``JUDGE_TV_SLACK`` (and passes ``min_gain`` on its channel's error).
+    cap : callable, optional
+        ``cap()`` is the most noises in all that the extra ones may reach (the paper
+        method's count, so that the cost per lookup stays at most its); called once,
+        when the first extra noise would be kept (it costs an analysis).
 
     Returns
     -------
@@ -472,11 +481,11 @@ def fit_channels(
     # cost (measured: 3 s of 8 on a busy 2-core machine, 0.01 s on one thread).
     with threadpool_limits(limits=1, user_api="blas"):
         return _fit_channels(powers, proposals, budget, mixing, exclude, max_per_channel,
-                             min_gain, progress, judge, extra)
+                             min_gain, progress, judge, extra, cap)
 
 
 def _fit_channels(powers, proposals, budget, mixing, exclude, max_per_channel, min_gain,
-                  progress, judge=None, extra=0):
+                  progress, judge=None, extra=0, cap=None):
     if exclude is None:
         exclude = [None] * len(powers)
     chans = [None if p is None else _Channel(p, list(q), x)
@@ -528,7 +537,7 @@ def _fit_channels(powers, proposals, budget, mixing, exclude, max_per_channel, m
             progress(min(1.0, used / budget))
     if judge is not None and extra > 0:
         used += _extend(chans, active, judge, budget + extra - used, min_gain,
-                        max_per_channel)
+                        max_per_channel, None if cap is None else (lambda: cap() - used))
     final = []
     for c in chans:
         if c is None or not len(c.fit.thetas):

@@ -137,3 +137,31 @@ def test_judge_makes_the_fit_closer_and_extra_noises_are_bounded():
     # The example has two noises: the extra one is taken, and it helps.
     assert len(more.thetas) == 2
     assert judge.judged([more.thetas])[0] < 0.97 * judge.judged([judged.thetas])[0]
+
+
+def test_extra_noises_stop_at_the_cap():
+    example = _noise_image(96, seed=7)
+    power = symmetrize(hann_periodogram(example)[0])
+    judge = Judge(example[..., None], np.ones((3, 1)), [[]], gray=True)
+    asked = []
+
+    def cap():
+        asked.append(1)
+        return 1
+
+    (fit,) = fit_channels([power], [[]], budget=1, judge=judge, extra=2, cap=cap)
+    # The judge would keep a second noise (test above); the cap, asked once, forbids it.
+    assert len(fit.thetas) == 1 and asked == [1]
+    fit_channels([power], [[]], budget=1, judge=judge, extra=0, cap=cap)  # no extension
+    assert asked == [1]
+
+
+def test_default_analysis_has_no_more_noises_than_the_paper():
+    from mi_gabor import scenes
+    from mi_gabor.analysis import analyze
+    from mi_gabor.image_io import read_image
+
+    # Denim takes extra noises (3 proposals; measured 6 with the paper's 6).
+    ex = read_image(scenes.example("denim"), min_size=16)
+    ours, paper = analyze(ex), analyze(ex, method="paper")
+    assert 3 < ours.n_noises() <= paper.n_noises()
