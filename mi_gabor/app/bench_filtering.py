@@ -381,8 +381,10 @@ def bench_scene(name: str, res: int = 512, ref_spp: int = 256, time_spp: int = 1
         ref2 = _reference(unf2, sensor2, max(1, ref_spp // 4), passes_spp=4, integrator=alb)
         ref2_film = reference_at_film(ref2, 2)
         u_a = rmse_to(a_u, ref_a)
-        by_width = {f"{wd:g}": rmse_to(exact_prefilter_floor(ref2, 7, wd, 2), ref2_film) / u_a
-                    for wd in FLOOR_WIDTHS}
+        # The default width always among them (exact_prefilter_ratio is its entry).
+        floor_rmse = {f"{wd:g}": rmse_to(exact_prefilter_floor(ref2, 7, wd, 2), ref2_film)
+                      for wd in sorted({*FLOOR_WIDTHS, FOOTPRINT_STD})}
+        by_width = {k: v / u_a for k, v in floor_rmse.items()}
         edge = _edges(unf, sensor)
         inner, rim = far & ~edge, far & edge
 
@@ -399,8 +401,7 @@ def bench_scene(name: str, res: int = 512, ref_spp: int = 256, time_spp: int = 1
             "far_rmse_ratio": rmse_to(a_f, ref_a) / u_a,
             "far_rmse_ratio_filter_radius_2": rmse_to(a_w, ref_a) / u_a,
             f"far_rmse_ratio_filter_width_{LEGACY_WIDTH:g}": rmse_to(a_l, ref_a) / u_a,
-            "far_rmse_exact_prefilter": rmse_to(exact_prefilter_floor(ref2, 7, FOOTPRINT_STD, 2),
-                                                ref2_film),
+            "far_rmse_exact_prefilter": floor_rmse[f"{FOOTPRINT_STD:g}"],
             "exact_prefilter_ratio": by_width[f"{FOOTPRINT_STD:g}"],
             "exact_prefilter_ratio_by_width": by_width,
             "exact_prefilter_ratio_pixel_grid": rmse_to(grid_floor, ref_a) / u_a,
