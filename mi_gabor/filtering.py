@@ -258,7 +258,12 @@ def truncation_kept(envelope_det: Any, bandwidth: Any, dim: int,
 def _ball_fraction(x: Any, dim: int) -> Any:
     # P(chi^2_D <= 2x): share of exp(-b |d|^2)'s integral inside |d|^2 < x / b.
     lib = math if isinstance(x, float) else dr
-    e = lib.exp(-x)
+    if lib is math:
+        e = math.exp(-x)
+    else:  # per lane and noise: the noise's own 2^t polynomial (1.7e-7), not dr.exp
+        Float = type(x)
+        e = _noise._exp2(dr.maximum(x * -math.log2(math.e), -60.0), Float,
+                         dr.int32_array_t(Float))
     if dim == 2:
         return 1.0 - e
     if dim == 3:
@@ -379,7 +384,7 @@ def table_lookup(packed: Any, n_tables: int, v: Any, s: Any, lo: Any, v_scale: A
     j0 = dr.minimum(UInt32(u), rows - 2)
     fj = u - Float(j0)
     size = 4 * n_tables
-    c = dr.gather(_array_x(Float), packed, j0 * (n - 1) + i0, shape=(size, dr.width(v)))
+    c = dr.gather(array_x(Float), packed, j0 * (n - 1) + i0, shape=(size, dr.width(v)))
     return [dr.lerp(dr.lerp(c[4 * k], c[4 * k + 1], fi), dr.lerp(c[4 * k + 2], c[4 * k + 3], fi),
                     fj) for k in range(n_tables)]
 
@@ -390,9 +395,11 @@ def table_scales(lo: float, hi: float, s_max: float, n: int, rows: int) -> tuple
     return (n - 1) / (hi - lo), (rows - 1) / s_max
 
 
-def _array_x(Float: Any) -> Any:
-    # The dynamically sized array of Floats of Float's module (for packet gathers).
-    return sys.modules[Float.__module__].ArrayXf
+def array_x(cls: Any) -> Any:
+    """The dynamically sized array (``ArrayXf``, ``ArrayXu``) of a Dr.Jit array type's
+    elements, for packet gathers (``dr.gather(array_x(Float), ..., shape=(n, width))``)."""
+    suffix = {dr.VarType.Float32: "f", dr.VarType.UInt32: "u"}[dr.type_v(cls)]
+    return getattr(sys.modules[cls.__module__], "ArrayX" + suffix)
 
 
 #: The sRGB decoding table: inputs over [lo, hi] (clipped to [0, 1] first, as the plugin

@@ -46,15 +46,6 @@ def _jit_module(backend: Any):
     return m
 
 
-def _jit_array_x(cls: Any) -> Any:
-    """The dynamically sized array (``ArrayXf``, ``ArrayXu``) of a Dr.Jit array type's
-    elements, for packet gathers."""
-    import sys
-
-    suffix = {dr.VarType.Float32: "f", dr.VarType.UInt32: "u"}[dr.type_v(cls)]
-    return getattr(sys.modules[cls.__module__], "ArrayX" + suffix)
-
-
 def _opaque(cls: Any, values: Sequence[float], dtype: Any) -> Any:
     """An opaque Dr.Jit array of ``values`` (rounded to ``dtype``) in memory of its own.
 
@@ -172,7 +163,7 @@ class _FilteredNoiseAt(_NoiseAt):
             self.cell_side = None
             return
         UInt32 = dr.uint32_array_t(Float)
-        words = dr.gather(_jit_array_x(UInt32), table, idx,
+        words = dr.gather(_filtering.array_x(UInt32), table, idx,
                           shape=(len(_ROW_FIELDS), dr.width(idx)))
         row = {name: dr.reinterpret_array(Float, w) for name, w in zip(_ROW_FIELDS, words)}
         self.Float = Float
