@@ -139,9 +139,13 @@ class _NoiseAt:
 #: (cos, sin, exp) and divisions that derive them, per lane. Computed with the same
 #: Dr.Jit expressions as :class:`_NoiseAt` and :func:`mi_gabor.filtering.kernel_constants`
 #: (once per noise instead of once per lane), so the values are the same.
-_ROW_FIELDS = ("cos_a", "sin_a", "scale_x", "scale_y", "weight", "weight_norm", "bandwidth",
-               "seed", "side", "inv_side", "c0", "trunc_r2", "carrier_x", "carrier_y", "e_f",
-               "overlap")
+#: A row is three packets, read separately: 8 words every noise needs first, 4 more,
+#: and 4 only a noise with a carrier reads (a packet load transposes its words into
+#: lanes, ~5 instructions a word: a Gaussian noise skips the last 4).
+_ROW_FIELDS = ("cos_a", "sin_a", "scale_x", "scale_y", "weight", "weight_norm", "seed", "side",
+               "inv_side", "c0", "trunc_r2", "bandwidth",
+               "carrier_x", "carrier_y", "e_f", "overlap")
+_ROW_PACKETS = ((0, 8), (8, 4), (12, 4))  # (first word, words)
 
 
 class _FilteredNoiseAt(_NoiseAt):
@@ -163,8 +167,12 @@ class _FilteredNoiseAt(_NoiseAt):
             self.cell_side = None
             return
         UInt32 = dr.uint32_array_t(Float)
-        words = dr.gather(_filtering.array_x(UInt32), table, idx,
-                          shape=(len(_ROW_FIELDS), dr.width(idx)))
+        words = []
+        for first, n in _ROW_PACKETS[:2] if gaussian else _ROW_PACKETS:
+            # Packet p of row idx: words idx * len(_ROW_FIELDS) + first + [0, n).
+            at = idx * (len(_ROW_FIELDS) // n) + first // n
+            packet = dr.gather(_filtering.array_x(UInt32), table, at, shape=(n, dr.width(idx)))
+            words += [packet[j] for j in range(n)]
         row = {name: dr.reinterpret_array(Float, w) for name, w in zip(_ROW_FIELDS, words)}
         self.Float = Float
         self.cos_a, self.sin_a = row["cos_a"], row["sin_a"]
@@ -193,8 +201,8 @@ class _FilteredNoiseAt(_NoiseAt):
         c = nz.constants
         side, inv_side = _noise.sub_cell_side(nz.bandwidth, dim)
         return [nz.cos_a, nz.sin_a, nz.scale_x, nz.scale_y, nz.weight, nz.weight_norm,
-                nz.bandwidth, dr.reinterpret_array(Float, nz.seed), side, inv_side, c.c0,
-                c.trunc_r2, nz.carrier_vec[0], nz.carrier_vec[1], c.e_f, c.overlap]
+                dr.reinterpret_array(Float, nz.seed), side, inv_side, c.c0, c.trunc_r2,
+                nz.bandwidth, nz.carrier_vec[0], nz.carrier_vec[1], c.e_f, c.overlap]
 
 
 class ProceduralTexture:
