@@ -586,8 +586,10 @@ def build_parser() -> argparse.ArgumentParser:
                         "(Galerne et al. 2012; descriptor format 3) "
                         f"(default: {a['method']})")
     s.add_argument("--noise-budget", type=_non_negative_int, default=None,
-                   help="spectral method: most noises over all channels; 0 is the count of "
-                        "the paper's selected areas (one noise each) for the example "
+                   help="spectral method: most noises over all channels; 0: the count of "
+                        "the paper's selected areas (one noise each) for the example, plus "
+                        "extra noises only where they lower the predicted spectral distance, "
+                        "never more than the paper method's count "
                         f"(default: {a['noise_budget']})")
     s.add_argument("--report", default=None, metavar="DIR",
                    help="also write the analysis's figure (the paper's Figure 2) into DIR")
