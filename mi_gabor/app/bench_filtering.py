@@ -243,11 +243,7 @@ def _edges(scene: Any, sensor: Any, grow: int = 2) -> np.ndarray:
     import mitsuba as mi
     from scipy.ndimage import binary_dilation
 
-    w, h = (int(v) for v in sensor.film().size())
-    idx = dr.arange(mi.UInt32, w * h)
-    pos = mi.Point2f((mi.Float(idx % w) + 0.5) / w, (mi.Float(idx // w) + 0.5) / h)
-    ray, _ = sensor.sample_ray(0.0, 0.5, pos, mi.Point2f(0.5))
-    si = scene.ray_intersect(ray)
+    si, w, h = _primary_hits(scene, sensor)
     ids = np.where(np.asarray(si.is_valid()),
                    np.asarray(dr.reinterpret_array(mi.UInt32, si.shape)), 0).reshape(h, w)
     edge = np.zeros((h, w), dtype=bool)
@@ -258,9 +254,9 @@ def _edges(scene: Any, sensor: Any, grow: int = 2) -> np.ndarray:
     return binary_dilation(edge, iterations=grow) if grow else edge
 
 
-def _geometry(scene: Any, sensor: Any) -> tuple[np.ndarray, np.ndarray]:
-    """Per pixel: hit distance (inf on a miss) and world position of the primary hit,
-    through the pixel centre."""
+def _primary_hits(scene: Any, sensor: Any) -> tuple[Any, int, int]:
+    """The primary hits through the pixel centres (row-major), and the film's width and
+    height."""
     import drjit as dr
     import mitsuba as mi
 
@@ -268,7 +264,13 @@ def _geometry(scene: Any, sensor: Any) -> tuple[np.ndarray, np.ndarray]:
     idx = dr.arange(mi.UInt32, w * h)
     pos = mi.Point2f((mi.Float(idx % w) + 0.5) / w, (mi.Float(idx // w) + 0.5) / h)
     ray, _ = sensor.sample_ray(0.0, 0.5, pos, mi.Point2f(0.5))
-    si = scene.ray_intersect(ray)
+    return scene.ray_intersect(ray), w, h
+
+
+def _geometry(scene: Any, sensor: Any) -> tuple[np.ndarray, np.ndarray]:
+    """Per pixel: hit distance (inf on a miss) and world position of the primary hit,
+    through the pixel centre."""
+    si, w, h = _primary_hits(scene, sensor)
     t = np.where(np.asarray(si.is_valid()), np.asarray(si.t), np.inf).reshape(h, w)
     p = np.stack([np.asarray(si.p[i]) for i in range(3)], -1).reshape(h, w, 3)
     return t, p
