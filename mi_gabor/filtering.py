@@ -134,8 +134,8 @@ def kernel_constants(bandwidth: Any, carrier: Sequence[Any] | None, dim: int) ->
 
 def filtered_kernel(
     bandwidth: Any, carrier: Sequence[Any] | None, sigma: list[Any], dim: int,
-    constants: KernelConstants | None = None,
-) -> tuple[list[Any], list[Any] | None, Any, Any]:
+    constants: KernelConstants | None = None, with_root: bool = False,
+) -> tuple[Any, ...]:
     """The Gabor kernel convolved with a Gaussian footprint (all in noise space).
 
     Parameters
@@ -161,6 +161,8 @@ def filtered_kernel(
         ``amp``.
     kept : Float
         ``rho``, variance of the filtered noise over the unfiltered one (no truncation).
+    root : Float
+        With ``with_root`` only: ``sqrt(|C0| / |C1|)``, for :func:`truncation_kept_root`.
     """
     k = kernel_constants(bandwidth, carrier, dim) if constants is None else constants
     c0 = k.c0
@@ -175,7 +177,7 @@ def filtered_kernel(
     ratio = k.c0_pow * inv_det  # |C0| / |C1|
     if carrier is None:
         amp = dr.sqrt(ratio)
-        return envelope, None, amp, amp
+        return (envelope, None, amp, amp) + ((amp,) if with_root else ())
     mu = []
     for i in range(dim):
         acc = 0.0
@@ -194,7 +196,7 @@ def filtered_kernel(
     overlap = k.overlap
     amp = root * half
     kept = root * dr.fma(half, half, overlap) / (1.0 + overlap)
-    return envelope, mu, amp, kept
+    return (envelope, mu, amp, kept) + ((root,) if with_root else ())
 
 
 def reach(sigma: list[Any], bandwidth: Any, dim: int, max_radius: float,
@@ -253,6 +255,58 @@ def truncation_kept(envelope_det: Any, bandwidth: Any, dim: int,
     unfiltered = _ball_fraction(-2.0 * math.log(_noise.TRUNCATION), dim)
     return _ball_fraction(2.0 * root * r2 * radius_scale * radius_scale, dim) * (
         1.0 / unfiltered)
+
+
+#: :func:`truncation_kept_root` in 3D at the unfiltered radius, as a polynomial in
+#: ``z = (s - 5/8) / (3/8)``, ``s = (|C0| / |C1|)^(1/6)`` in ``[1/4, 1]`` (coefficients of
+#: ``z^0, z^1, ...``): a least-squares fit of degree 11 to the exact
+#: ``P(chi^2_3 <= 2 x0 s^2) / P(chi^2_3 <= 2 x0)``, maximum absolute error 1.2e-6 in
+#: float32 (``tests/test_filtering.py`` checks it). Below ``s = 1/4`` the kept variance
+#: is below ``s^3 < FADE_END``: the noise is dropped whatever the factor.
+_TRUNC3_C = (0.93441810937378, 0.25312966965768224, -0.3945547677999377,
+             0.27037880141869763, 0.016184646408041577, -0.16510891762886148,
+             0.09802795944719479, 0.015145304159807516, -0.04272469448705394,
+             0.012095486280248173, 0.006337381581509446, -0.003329105442248077)
+_TRUNC3_S_MIN = 0.25
+
+
+def truncation_kept_root(root: Any, dim: int, radius_scale: Any = 1.0) -> Any:
+    """:func:`truncation_kept` of a kernel filtered along all its ``dim`` (2 or 3) axes,
+    from ``root = sqrt(|C0| / |C1|)`` (:func:`filtered_kernel` ``with_root``), with no
+    determinant, root or ``erf`` per lane.
+
+    With ``det Q = 1 / (2^D |C1|)`` and ``r^2 = x0 c0`` (``x0 = -2 ln TRUNCATION``), the
+    ball's ``b r^2 = x0 s^2 root^(2 / D)`` (``s`` = ``radius_scale``): in 2D the exact
+    ``1 - exp(-x)``; in 3D at the unfiltered radius (``radius_scale`` the float 1) the
+    polynomial :data:`_TRUNC3_C` in ``root^(1/3)`` (error 1.2e-6), else the exact form.
+    """
+    x0 = -2.0 * math.log(_noise.TRUNCATION)
+    unfiltered = _ball_fraction(x0, dim)
+    if dim == 2:
+        return _ball_fraction(x0 * radius_scale * radius_scale * root, 2) * (1.0 / unfiltered)
+    if dim != 3:
+        raise ValueError("truncation_kept_root: dim must be 2 or 3")
+    if isinstance(radius_scale, float) and radius_scale == 1.0:
+        s = _cbrt_unit(dr.clip(root, _TRUNC3_S_MIN**3, 1.0))
+        z = (s - 0.625) * (1.0 / 0.375)
+        p = dr.fma(z, _TRUNC3_C[-1], _TRUNC3_C[-2])
+        for c in _TRUNC3_C[-3::-1]:
+            p = dr.fma(p, z, c)
+        return p
+    return _ball_fraction(x0 * radius_scale * radius_scale * dr.cbrt(root * root), 3) * (
+        1.0 / unfiltered)
+
+
+def _cbrt_unit(x: Any) -> Any:
+    # x^(1/3) for x in [2^-6, 1] (relative error 4.4e-7): the bit-level guess of
+    # x^(-1/3) and three Newton steps y <- y (4 - x y^3) / 3, no division (dr.cbrt's
+    # frexp, selects and division cost about twice as much).
+    Float = type(x)
+    UInt32 = dr.uint32_array_t(Float)
+    y = dr.reinterpret_array(Float, 0x54A2FA8C - dr.reinterpret_array(UInt32, x) // 3)
+    for _ in range(3):
+        y = y * dr.fma(-x * y, y * y, 4.0) * (1.0 / 3.0)
+    return x * y * y
 
 
 def _ball_fraction(x: Any, dim: int) -> Any:

@@ -517,8 +517,8 @@ class ProceduralTexture:
         y = nz.to_noise(X)
         carrier = nz.carrier_vec
         sigma = _filtering.covariance([nz.to_noise(fj)[:fdim] for fj in footprint], fdim)
-        q, mu, amp, kept = _filtering.filtered_kernel(
-            a, None if carrier is None else carrier[:fdim], sigma, fdim, consts
+        q, mu, amp, kept, root = _filtering.filtered_kernel(
+            a, None if carrier is None else carrier[:fdim], sigma, fdim, consts, with_root=True
         )
         if dim == 4:  # time is not filtered: the unfiltered envelope along it
             q = [*q[:3], Float(0.0), *q[3:5], Float(0.0), *q[5:], Float(0.0)]
@@ -531,8 +531,11 @@ class ProceduralTexture:
         if self.filter_radius > 1.0:
             reach = _filtering.reach(sigma, a, fdim, self.filter_radius, consts.c0)
             scale = Float(reach) * (1.0 / _noise.SUBDIVISION[dim])
-        kept = kept * _filtering.truncation_kept(_filtering.sym_det(q, dim), a, dim, scale,
-                                                 consts.trunc_r2)
+        if dim == 4:  # the time axis's unfiltered envelope is in det Q
+            kept = kept * _filtering.truncation_kept(_filtering.sym_det(q, dim), a, dim, scale,
+                                                     consts.trunc_r2)
+        else:  # the same from |C0| / |C1|, without Q's determinant
+            kept = kept * _filtering.truncation_kept_root(root, dim, scale)
         weight = _filtering.fade(kept)
         live = (weight > 0.0) & active
         # The impulse count is structure (not a traversed parameter): a Python int lets
