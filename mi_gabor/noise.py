@@ -68,6 +68,12 @@ _LCG_ADD = 1013904223
 # per impulse, within the timing noise, and tipped the greedy spectral fit of a test.)
 _EXP2_C = (1.0000000755142244, 0.6931472067162208, 0.24022107265229553, 0.05550327202259954,
            0.00967604192991675, 0.0013400436945358244)
+# 2^t for the filtered kernel only (:func:`_exp2_neg`): degree 4, relative error 2.7e-6
+# (a relative-error minimax fit), one FMA fewer per impulse. The point path and the
+# analysis keep _EXP2_C's bits; filtered colours move by at most 7e-7 (the bench's 16-spp
+# solid from afar and plane; the solid's texture alone then takes 0.93-0.95x the time).
+_EXP2_NEG_C = (0.9999992615941886, 0.6931218641180361, 0.24024747962216822,
+               0.05591747869382372, 0.00956984101430348)
 _SIN_C = (6.283185280254754, -41.34168066379871, 81.60248033349706, -76.58127233317532,
           39.7606102947985)
 
@@ -585,12 +591,13 @@ def _exp2(x: Any, Float: Any, Int32: Any) -> Any:
 
 
 def _exp2_neg(s: Any, Float: Any, Int32: Any) -> Any:
-    """2^-s for s in [0, 60], as :func:`_exp2` (the same polynomial) without negating s:
-    round, ``t = n - s`` in [-1/2, 1/2], the exponent subtracted from the bits."""
+    """2^-s for s in [0, 60], as :func:`_exp2` without negating s (round, ``t = n - s``
+    in [-1/2, 1/2], the exponent subtracted from the bits) and with the degree-4
+    :data:`_EXP2_NEG_C` (relative error 2.7e-6): the filtered kernel's envelope."""
     n = dr.round(s)
     t = n - s
-    p = dr.fma(t, _EXP2_C[5], _EXP2_C[4])
-    for c in _EXP2_C[3::-1]:
+    p = dr.fma(t, _EXP2_NEG_C[4], _EXP2_NEG_C[3])
+    for c in _EXP2_NEG_C[2::-1]:
         p = dr.fma(p, t, c)
     bits = dr.reinterpret_array(Int32, p) - (Int32(n) << 23)
     return dr.reinterpret_array(Float, bits)

@@ -1,5 +1,6 @@
-"""The truncation share of a filtered kernel from ``|C0| / |C1|`` (filtering.truncation_kept_root):
-against the exact chi-squared form computed here in float64 from Q's determinant."""
+"""The filtered kernel's cheaper per-lane forms against exact float64 oracles: the
+truncation share from ``|C0| / |C1|`` (filtering.truncation_kept_root) against the
+chi-squared form of Q's determinant, and the envelope's degree-4 2^-s (noise._exp2_neg)."""
 
 from __future__ import annotations
 
@@ -81,3 +82,15 @@ def test_cube_root_on_the_unit_range():
 def test_truncation_from_the_root_rejects_other_dimensions():
     with pytest.raises(ValueError, match="dim"):
         filtering.truncation_kept_root(m.Float(0.5), 4)
+
+
+def test_filtered_envelope_exponential_error():
+    # 2^-s over the whole range the filtered kernel uses ([0, -log2 TRUNCATION] where
+    # it reaches, up to 60 on discarded lanes): the stated 2.7e-6 relative (plus float32).
+    x = np.concatenate([np.linspace(0.0, -math.log2(noise.TRUNCATION), 40001),
+                        np.linspace(0.0, 60.0, 20001)]).astype(np.float32).astype(np.float64)
+    got = np.asarray(noise._exp2_neg(m.Float(x), m.Float, m.Int32), dtype=np.float64)
+    assert np.abs(got / 2.0**-x - 1.0).max() < 3.2e-6
+    # The point kernel's polynomial stays the more accurate one.
+    pt = np.asarray(noise._exp2(m.Float(-x), m.Float, m.Int32), dtype=np.float64)
+    assert np.abs(pt / 2.0**-x - 1.0).max() < 3e-7
