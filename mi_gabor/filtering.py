@@ -20,9 +20,10 @@ relative to the unfiltered noise is
 The kernel stays truncated at the unfiltered radius (the cells do not change), so a
 kernel widened by a large footprint loses part of its energy: :func:`truncation_kept`
 estimates that part (:func:`truncation_kept_root` the same from ``|C0| / |C1|``, per
-lane and noise without a determinant, root or ``erf``). A noise whose kept variance falls below :data:`FADE_END` is faded
-out (smoothly from :data:`FADE_START`) and then not evaluated at all, so the cost of a
-lookup falls with distance; cosine waves are attenuated by ``exp(-2 pi^2 f^T Sigma f)``.
+lane and noise without a determinant, root or ``erf``). A noise whose kept variance
+falls below :data:`FADE_END` is faded out (smoothly from :data:`FADE_START`) and then
+not evaluated at all, so the cost of a lookup falls with distance; cosine waves are
+attenuated by ``exp(-2 pi^2 f^T Sigma f)``.
 
 What the footprint removed is not lost: H is not linear, so the colour of a filtered
 region is ``E[H(v + s Z)]`` with ``v`` the filtered sum, ``s`` the standard deviation
