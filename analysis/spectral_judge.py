@@ -127,7 +127,7 @@ class Judge:
             if len(a) >= 2 and var > 0:
                 rho = np.real(np.fft.ifft2(lin)) / var
                 coef = np.cumprod(np.arange(1, len(a) + 1, dtype=float))[1:] * a[1:] ** 2
-                x = sum(cn * rho ** (n + 2) for n, cn in enumerate(coef))
+                x = _power_series(rho, coef, 2)
                 spec = np.real(np.fft.fft2(x * self._lag_window))
                 out = out + np.maximum(spec, 0.0)
                 state = (rho, coef, spec > 0)
@@ -165,7 +165,7 @@ class Judge:
             if state is not None:
                 rho, coef, pos = state
                 gx = np.real(np.fft.fft2(g * pos)) * self._lag_window
-                grho = gx * sum(cn * (n + 2) * rho ** (n + 1) for n, cn in enumerate(coef))
+                grho = gx * _power_series(rho, coef * np.arange(2, len(coef) + 2), 1)
                 glin = glin + np.real(np.fft.ifft2(grho)) / var
                 gvar -= float(np.sum(grho * rho)) / var
             glin = glin + gvar / n_bins
@@ -193,7 +193,7 @@ class Judge:
             return lin
         rho = np.real(np.fft.ifft2(lin)) / var  # autocorrelation on the crop's torus
         fact = np.cumprod(np.arange(1, len(a) + 1, dtype=float))
-        higher = sum(fact[n] * a[n] ** 2 * rho ** (n + 1) for n in range(1, len(a)))
+        higher = _power_series(rho, fact[1:] * a[1:] ** 2, 2)
         spec = np.real(np.fft.fft2(higher * self._lag_window))
         return a[0] ** 2 * lin / var + np.maximum(spec, 0.0)
 
@@ -236,6 +236,16 @@ def _cosine_welch(wave: CosineWave, c: int) -> np.ndarray:
     for sign in (1.0, -1.0):
         s += np.outer(transform(k - sign * fy * c), transform(k - sign * fx * c))
     return s * wave.amplitude**2 / 4.0 / (win * win).sum() ** 2
+
+
+def _power_series(x: np.ndarray, coef: np.ndarray, lowest: int) -> np.ndarray:
+    """``sum_n coef[n] x^(n + lowest)`` by Horner's rule: the polish evaluates it on the
+    crop's grid at every step, and ``x ** n`` per term cost a third of a cold analysis's
+    judged polish."""
+    acc = np.full_like(x, coef[-1])
+    for c in coef[-2::-1]:
+        acc = acc * x + c
+    return acc * x**lowest
 
 
 def _hermite_coefficients(values: np.ndarray, order: int = 8) -> np.ndarray:
