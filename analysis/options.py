@@ -56,7 +56,8 @@ class AnalysisOptions:
         ``"spectral"`` only: most noises over all channels, 0..192; 0 (default) means the
         count of those areas (one noise each, the residual floor included), which the
         paper method's count, up to two ellipses per area, does not go below, plus up to
-        as many again that each lower the predicted measured distance
+        as many again that each lower the predicted measured distance, never more in
+        all than the paper method's count for the example
         (:func:`mi_gabor.analysis.spectral_fit.fit_channels`' ``extra``); a value > 0
         is a hard cap, with no extra noises.
     """

@@ -311,7 +311,8 @@ class _Channel:
 def _extend(chans, active, judge, extra, min_gain, max_per_channel, room=None) -> int:
     """Noises beyond the base budget, each kept only if the judged distances improve.
 
-    The channel with the largest error tries its next proposal, else a residual blob;
+    The channel with the largest error tries its remaining proposals in turn (one fit
+    each), then a residual blob;
     the new fit is kept when it passes ``min_gain`` on the channel's own error and the
     judge's predicted RGB log-spectrum distance drops by ``JUDGE_GAIN`` with the TV up
     by at most ``JUDGE_TV_SLACK``. A channel that fails stops growing. Returns the

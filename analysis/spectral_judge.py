@@ -77,41 +77,12 @@ class Judge:
                 s = sum(_cosine_welch(w, c) for w in waves)
                 self._base += self._weights[:, k, None, None] * s[None]
 
-    def loss(self, thetas: Sequence[np.ndarray], with_gradient: bool = True):
-        """The predicted log-spectrum distance of every channel's packed noises, and its
-        gradient with respect to every packed parameter (per channel, shape (K, 6))."""
-        caches, total = [], self._base.copy()
-        for k, th in enumerate(thetas):
-            if len(th) == 0:
-                caches.append(None)
-                continue
-            sk, cache = self.grid.spectrum(th)
-            caches.append(cache)
-            total += self._weights[:, k, None, None] * np.fft.ifftshift(sk)[None]
-        m = total[:, self._nz] + self._floor[:, None]
-        diff = np.log10(m) - self._log_target
-        rms = np.sqrt(np.mean(diff**2, axis=1))
-        value = float(np.mean(rms))
-        if not with_gradient:
-            return value, None
-        n_bins = diff.shape[1]
-        # d value / d m_r(f), per RGB channel r, on the unshifted grid.
-        dm = np.zeros_like(total)
-        dm[:, self._nz] = (diff / (np.maximum(rms, 1e-12)[:, None] * n_bins * len(rms))
-                           / (m * np.log(10.0)))
-        grads = []
-        for k, cache in enumerate(caches):
-            if cache is None:
-                grads.append(np.zeros((0, 6)))
-                continue
-            rk = np.tensordot(self._weights[:, k], dm, axes=1)
-            grads.append(self.grid.gradient(cache, np.fft.fftshift(rk)))
-        return value, grads
-
-    def loss_h(self, thetas: Sequence[np.ndarray], tv_weight: float = 0.0):
-        """:meth:`loss` with every channel through its H (:meth:`channel_spectrum_h`):
-        the predicted log-spectrum distance (plus ``tv_weight`` times the predicted TV)
-        and its gradient per channel, shape (K, 6)."""
+    def loss_h(self, thetas: Sequence[np.ndarray],
+               tv_weight: float = 0.0) -> tuple[float, list[np.ndarray]]:
+        """The predicted log-spectrum distance (plus ``tv_weight`` times the predicted TV)
+        of every channel's packed noises, each through its H
+        (:meth:`channel_spectrum_h`), and its gradient with respect to every packed
+        parameter (per channel, shape (K, 6))."""
         n_bins = self.crop * self.crop
         fwd, total = [], self._base.copy()
         for k, th in enumerate(thetas):

@@ -16,6 +16,8 @@ can mean for a model that has the example's expected spectrum exactly.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from mi_gabor.errors import MiGaborError
@@ -149,7 +151,7 @@ def gaussian_oracle(example: np.ndarray, size: tuple[int, int], seed: int = 0, *
 
 
 def oracle_scores(example: np.ndarray, size: tuple[int, int], seeds: tuple[int, ...] = (0, 1, 2, 3),
-                  **options) -> dict[str, object]:
+                  **options: Any) -> dict[str, object]:
     """The oracle's spectral distances to its example, over several realisations.
 
     Parameters

@@ -99,7 +99,10 @@ Procedural Gabor-noise texture (:monosp:`gabor_noise`)
 Exposed parameters (``mi.traverse``): ``to_uv`` (``uv`` domain, as ``bitmap``'s; not
 differentiable), ``channel<i>.weight`` and ``channel<i>.frequency`` (differentiable), one
 value per noise of the channel's sum (a sampled-spectrum channel's table is not exposed:
-its arrays are empty, or hold only its other noises).
+its arrays are empty, or hold only its other noises). Derivatives flow to those
+parameters, filtered or not; derivatives with respect to the footprint itself (the ray
+differentials) are not supported (the filtered envelope's exponentials are bit-level
+polynomials; autodiff through them is not the footprint's derivative).
 
 ``eval_1_grad`` (``bumpmap``) is the closed-form uv gradient of ``eval_1``, computed in the
 same loops as the value (about 1.3x the cost of ``eval_1``; ``mi-gabor bench --plugin``),
