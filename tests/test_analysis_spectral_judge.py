@@ -9,26 +9,19 @@ import pytest
 from mi_gabor.analysis.spectral_fit import fit_channels
 from mi_gabor.analysis.spectral_judge import Judge, _cosine_welch
 from mi_gabor.analysis.spectral_model import noise_theta
-from mi_gabor.descriptor import (
-    Channel,
-    ColorTransform,
-    CosineWave,
-    Descriptor,
-    ExampleInfo,
-    GaborNoise,
-    HistogramMap,
-)
+from mi_gabor.descriptor import CosineWave, GaborNoise
 from mi_gabor.measure import hann_periodogram, symmetrize, welch_spectrum
 from mi_gabor.texture import synthesize
 
+from .helpers import gray_descriptor
+
 NOISES = (GaborNoise.from_spectral_ellipse((0.12, 0.05), (0.02, 0.05), 0.4, 0.08),
           GaborNoise.from_spectral_ellipse((0.0, 0.0), (0.04, 0.04), 0.0, 0.05))
-GRAY = ColorTransform((0.5,) * 3, ((1.0,),) * 3)
 
 
 def _noise_image(size: int, seed: int = 0) -> np.ndarray:
-    desc = Descriptor(ExampleInfo(size, size, 1), GRAY,
-                      (Channel(NOISES, (), HistogramMap.identity()),), seed=seed)
+    # The noise sum before H, so gray_descriptor's H does not matter.
+    desc = gray_descriptor(NOISES, seed=seed, size=size)
     return synthesize(desc, size, size, stage="noise")[..., 0]
 
 

@@ -109,27 +109,36 @@ def test_synthesize_rejects_an_unknown_filter():
         synthesize(rgb_descriptor(), 8, 8, zoom=0.5, filter="box")
 
 
-def _plane(tmp_path, integrator: str, filt: str, res: int = 32, radius: str = "1"):
-    path = tmp_path / "d.json"
-    rgb_descriptor().save(path)
+def _plane_scene(path, integrator: str, filt: str, res: int, rfilter: str, tiles: int,
+                 texture_extra: str = "", emitter: str = ""):
+    # A textured plane to the horizon, seen from scenes/plane.xml's camera.
     return mi.load_string(f"""
 <scene version="3.0.0">
-  <integrator type="{integrator}"><integer name="max_depth" value="2"/></integrator>
+  {integrator}
   <sensor type="perspective"><float name="fov" value="55"/>
     <transform name="to_world"><lookat origin="0,1.2,0" target="0,0.55,-4" up="0,1,0"/></transform>
     <film type="hdrfilm"><integer name="width" value="{res}"/><integer name="height" value="{res}"/>
-      <rfilter type="box"/></film>
+      <rfilter type="{rfilter}"/></film>
     <sampler type="independent"><integer name="sample_count" value="1"/></sampler>
   </sensor>
-  <emitter type="directional"><vector name="direction" value="0,-1,0"/></emitter>
+  {emitter}
   <shape type="rectangle">
     <transform name="to_world"><rotate x="1" angle="-90"/><scale value="1000"/></transform>
     <bsdf type="diffuse"><texture type="gabor_noise" name="reflectance">
       <string name="filename" value="{path}"/><string name="filter" value="{filt}"/>
-      <float name="filter_radius" value="{radius}"/>
-      <transform name="to_uv"><scale value="2000"/></transform></texture></bsdf>
+      {texture_extra}<transform name="to_uv"><scale value="{tiles}"/></transform></texture></bsdf>
   </shape>
 </scene>""")
+
+
+def _plane(tmp_path, integrator: str, filt: str, res: int = 32, radius: str = "1"):
+    path = tmp_path / "d.json"
+    rgb_descriptor().save(path)
+    return _plane_scene(
+        path, f'<integrator type="{integrator}"><integer name="max_depth" value="2"/>'
+              '</integrator>', filt, res, "box", 2000,
+        f'<float name="filter_radius" value="{radius}"/>',
+        '<emitter type="directional"><vector name="direction" value="0,-1,0"/></emitter>')
 
 
 def test_footprint_integrator_filters_the_distance(tmp_path):
@@ -283,24 +292,11 @@ def test_wider_truncation_is_the_footprint_average_in_3d():
 
 
 def _receding_plane(path, filt: str, width: float | None, res: int = 96):
-    # A textured plane to the horizon under Mitsuba's default gaussian reconstruction.
+    # The plane under Mitsuba's default gaussian reconstruction, lit by nothing (the
+    # test renders the albedo alone).
     w = "" if width is None else f'<float name="filter_width" value="{width}"/>'
-    return mi.load_string(f"""
-<scene version="3.0.0">
-  <integrator type="path_footprint"/>
-  <sensor type="perspective"><float name="fov" value="55"/>
-    <transform name="to_world"><lookat origin="0,1.2,0" target="0,0.55,-4" up="0,1,0"/></transform>
-    <film type="hdrfilm"><integer name="width" value="{res}"/><integer name="height" value="{res}"/>
-      <rfilter type="gaussian"/></film>
-    <sampler type="independent"><integer name="sample_count" value="1"/></sampler>
-  </sensor>
-  <shape type="rectangle">
-    <transform name="to_world"><rotate x="1" angle="-90"/><scale value="1000"/></transform>
-    <bsdf type="diffuse"><texture type="gabor_noise" name="reflectance">
-      <string name="filename" value="{path}"/><string name="filter" value="{filt}"/>{w}
-      <transform name="to_uv"><scale value="500"/></transform></texture></bsdf>
-  </shape>
-</scene>""")
+    return _plane_scene(path, '<integrator type="path_footprint"/>', filt, res, "gaussian",
+                        500, w)
 
 
 def test_default_footprint_width_minimises_the_one_spp_error(tmp_path):

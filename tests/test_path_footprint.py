@@ -19,14 +19,11 @@ _LIGHTS = """<emitter type="constant"><rgb name="radiance" value="{SKY}"/>
     <rgb name="irradiance" value="{SUN}"/></emitter>"""
 
 
-def _lit_plane(emitters: str, spp: int, res: int = 24, sky_weight: float = 1.0,
-               lights: bool = True):
-    # A diffuse plane under a constant sky and a vertical sun, seen from above at an
-    # angle: every point sees the whole sky, so its radiance is exactly
-    # albedo * (sky + sun / pi).
+def _plane(emitters: str, spp: int, res: int, max_depth: int, lights: str, bsdf: str):
+    # A plane seen from above at an angle, under the given emitters and BSDF.
     return mi.load_string(f"""
 <scene version="3.0.0">
-  <integrator type="path_footprint"><integer name="max_depth" value="2"/>
+  <integrator type="path_footprint"><integer name="max_depth" value="{max_depth}"/>
     <string name="emitters" value="{emitters}"/></integrator>
   <sensor type="perspective"><float name="fov" value="30"/>
     <transform name="to_world"><lookat origin="0,2,2" target="0,0,0" up="0,1,0"/></transform>
@@ -34,12 +31,21 @@ def _lit_plane(emitters: str, spp: int, res: int = 24, sky_weight: float = 1.0,
       <rfilter type="box"/></film>
     <sampler type="independent"><integer name="sample_count" value="{spp}"/></sampler>
   </sensor>
-  {_LIGHTS.format(SKY=SKY, SUN=SUN, W=sky_weight) if lights else ""}
+  {lights}
   <shape type="rectangle">
     <transform name="to_world"><rotate x="1" angle="-90"/><scale value="1000"/></transform>
-    <bsdf type="diffuse"><rgb name="reflectance" value="{ALBEDO}"/></bsdf>
+    {bsdf}
   </shape>
 </scene>""")
+
+
+def _lit_plane(emitters: str, spp: int, res: int = 24, sky_weight: float = 1.0,
+               lights: bool = True):
+    # A diffuse plane under a constant sky and a vertical sun: every point sees the
+    # whole sky, so its radiance is exactly albedo * (sky + sun / pi).
+    return _plane(emitters, spp, res, 2,
+                  _LIGHTS.format(SKY=SKY, SUN=SUN, W=sky_weight) if lights else "",
+                  f'<bsdf type="diffuse"><rgb name="reflectance" value="{ALBEDO}"/></bsdf>')
 
 
 def test_every_emitter_is_unbiased_and_less_noisy():
@@ -85,25 +91,12 @@ def _textured_plane(tmp_path, emitters: str):
 
     path = tmp_path / "d.json"
     rgb_descriptor().save(path)
-    return mi.load_string(f"""
-<scene version="3.0.0">
-  <integrator type="path_footprint"><integer name="max_depth" value="3"/>
-    <string name="emitters" value="{emitters}"/></integrator>
-  <sensor type="perspective"><float name="fov" value="30"/>
-    <transform name="to_world"><lookat origin="0,2,2" target="0,0,0" up="0,1,0"/></transform>
-    <film type="hdrfilm"><integer name="width" value="8"/><integer name="height" value="8"/>
-      <rfilter type="box"/></film>
-    <sampler type="independent"><integer name="sample_count" value="1"/></sampler>
-  </sensor>
-  {_LIGHTS.format(SKY=SKY, SUN=SUN, W=1.0)}
-  <emitter type="point"><point name="position" value="0,3,0"/>
-    <rgb name="intensity" value="1"/></emitter>
-  <shape type="rectangle">
-    <transform name="to_world"><rotate x="1" angle="-90"/><scale value="1000"/></transform>
-    <bsdf type="diffuse"><texture type="gabor_noise" name="reflectance">
-      <string name="filename" value="{path}"/></texture></bsdf>
-  </shape>
-</scene>""")
+    lights = (_LIGHTS.format(SKY=SKY, SUN=SUN, W=1.0)
+              + '<emitter type="point"><point name="position" value="0,3,0"/>'
+                '<rgb name="intensity" value="1"/></emitter>')
+    return _plane(emitters, 1, 8, 3, lights,
+                  '<bsdf type="diffuse"><texture type="gabor_noise" name="reflectance">'
+                  f'<string name="filename" value="{path}"/></texture></bsdf>')
 
 
 def test_every_emitter_evaluates_the_texture_once_per_vertex(tmp_path):
