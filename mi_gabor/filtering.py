@@ -502,7 +502,7 @@ def srgb_table(backend: Any) -> Any:
         else:
             import drjit.llvm.ad as m
         # From a list: an array mapped from a numpy buffer may be flagged unaligned,
-        # which rules out packet gathers (see texture._opaque).
+        # which rules out packet gathers (see mi_gabor.kinds.base.opaque).
         a = m.Float(pack_corners([table]).tolist())
         dr.make_opaque(a)
         _srgb_tables[backend] = a

@@ -452,10 +452,9 @@ def _make_class():
                 return  # scalar variants have no differentiable parameters
             if self._to_uv_param is not None:  # as bitmap's to_uv
                 callback.put("to_uv", self._to_uv_param, mi.ParamFlags.NonDifferentiable)
-            for i, arr in enumerate(self.tex.parameter_arrays(self._jit)):
-                flags = mi.ParamFlags.Differentiable
-                callback.put(f"channel{i}.weight", arr.weight, flags)
-                callback.put(f"channel{i}.frequency", arr.frequency, flags)
+            for i, params in enumerate(self.tex.parameters(self._jit)):
+                for name, value in params.items():
+                    callback.put(f"channel{i}.{name}", value, mi.ParamFlags.Differentiable)
 
         def parameters_changed(self, keys: Any = None) -> None:
             # The packed arrays were updated in place; only the statistics depend on them
@@ -469,18 +468,16 @@ def _make_class():
 
         def to_string(self) -> str:
             d = self.descriptor
-            per_channel = ", ".join(
-                f"{len(c.noises)}/{len(c.cosines)}"
-                + ("" if c.spectrum is None else
-                   f" + sampled noise ({c.spectrum.side}x{c.spectrum.side} table)")
-                for c in d.channels)
+            per_channel = "; ".join(
+                ", ".join(layer.describe() for layer in layers)
+                for layers in self.tex.layers(self._jit))
             return (
                 f"GaborNoiseTexture[\n"
                 f"  filename = \"{self.cfg['filename']}\",\n"
                 f"  domain = {self.cfg['domain']},\n"
                 f"  example = {d.example.width}x{d.example.height}x{d.example.channels}"
                 f" \"{d.example.name}\",\n"
-                f"  noises/cosines per channel = {per_channel},\n"
+                f"  layers per channel = {per_channel},\n"
                 f"  seed = {self.tex.seed},\n"
                 f"  raw = {self.cfg['raw']},\n"
                 f"  to_uv = {self._to_uv_text()},\n"

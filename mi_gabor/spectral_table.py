@@ -1,4 +1,4 @@
-"""A tabulated spectral distribution, and the per-impulse carrier draws that follow it.
+"""A tabulated spectral distribution: the parameters of a sampled-frequency noise.
 
 After Galerne, Lagae, Lefebvre & Drettakis 2012 ("Gabor noise by example"): one Gabor
 noise per channel whose impulses each draw their carrier frequency from a table fitted
@@ -16,18 +16,17 @@ writes, already smooths the comb (a uniform jitter inside the bin cost 6 % of a 
 and did not help: bundled examples' median log-spectrum distance 0.159 with, 0.156 without). Bins
 are drawn by the alias method (Walker 1977; Vose 1991): one uniform gives a bin and a
 coin, one gather of a 32-bit word (the coin's threshold and the alias).
+
+This module is the table (numpy, part of the descriptor's contract, format version 3);
+the per-impulse draws that follow it in Dr.Jit are :mod:`mi_gabor.kinds.sampled`'s.
 """
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
-from typing import Any
 
-import drjit as dr
 import numpy as np
 
-from . import noise as _noise
 from .errors import MiGaborError
 
 #: Stored probabilities are log-quantized to 8 bits over this many decades below the
@@ -176,79 +175,6 @@ def alias_words(p: np.ndarray) -> list[int]:
     return ((alias.astype(np.int64) << 16) | t).tolist()
 
 
-class TableSampler:
-    """Per-impulse carrier draws from a :class:`SpectralTable` (Dr.Jit arrays).
-
-    Parameters
-    ----------
-    words : UInt32
-        :func:`alias_words` of the table's sampling distribution, opaque.
-    amplitudes : Float
-        Each bin's amplitude (:meth:`SpectralTable.sampling`), opaque.
-    side : int
-        The table's side.
-    Float : type
-        The Dr.Jit Float type of the evaluation.
-    dim : int
-        Dimensions of the noise: carriers get ``dim - 2`` zero components (a slice of the
-        solid noise has the 2D noise's spectrum).
-    scale : Float or float
-        Noise-space units per example pixel (1: the noise is evaluated at ``X``).
-    """
-
-    def __init__(self, words: Any, amplitudes: Any, side: int, Float: Any, dim: int,
-                 scale: Any = 1.0):
-        self.words, self.amplitudes, self.Float, self.dim = words, amplitudes, Float, dim
-        self.UInt32 = dr.uint32_array_t(Float)
-        rows, cols = half_plane_shape(side)
-        self.n = float(rows * cols)
-        self.cols = float(cols)
-        self.inv_cols = 1.0 / cols
-        self.half = float(side // 2)
-        self.step = (1.0 / side) / scale  # cycles per noise-space unit per bin
-
-    def draw(self, rng: Any) -> tuple[Any, list[Any], Any, Any]:
-        """``(rng, F, phase, amplitude)``: two generator steps (the bin and its coin; the
-        phase), two gathers. ``F`` in cycles per noise-space unit, phase in turns."""
-        Float, UInt32 = self.Float, self.UInt32
-        rng = rng * _noise._LCG_MUL + _noise._LCG_ADD
-        t = Float(rng >> 8) * (self.n / 16777216.0)  # uniform in [0, n)
-        b = dr.minimum(UInt32(t), UInt32(int(self.n) - 1))
-        coin = UInt32((t - Float(b)) * 65536.0)
-        w = dr.gather(UInt32, self.words, b)
-        b = dr.select(coin < (w & 0xFFFF), b, w >> 16)
-        amp = dr.gather(Float, self.amplitudes, b)
-        row = dr.floor((Float(b) + 0.5) * self.inv_cols)
-        col = Float(b) - row * self.cols
-        fx = (col - self.half) * self.step
-        fy = row * self.step
-        rng = rng * _noise._LCG_MUL + _noise._LCG_ADD
-        phase = Float(rng >> 8) * (1.0 / 16777216.0)
-        return rng, [fx, fy] + [Float(0.0)] * (self.dim - 2), phase, amp
-
-    __call__ = draw
-
-
-def unit_variance_scale(bandwidth: Any, impulses_per_cell: Any, dim: int) -> Any:
-    """The factor that gives the sampled noise unit variance: with uniform phases the
-    kernel's squared integral is ``(1/2) (2 a^2)^(-D/2)`` (no overlap term), so this is
-    :func:`mi_gabor.noise.unit_variance_scale` at a carrier far from 0."""
-    a2 = bandwidth * bandwidth
-    density = impulses_per_cell / _noise.kernel_radius(bandwidth) ** dim
-    return dr.rsqrt(density * 0.5 * (2.0 * a2) ** (-0.5 * dim))
-
-
-def pack(t: SpectralTable, m: Any) -> tuple[Any, Any, tuple[Any, Any, Any]]:
-    """The table's alias words (UInt32), bin amplitudes (Float) and
-    :func:`representatives` (three Floats), opaque arrays of the Dr.Jit module ``m``."""
-    q, amp = t.sampling()
-    words = m.UInt32(alias_words(q))
-    amps = m.Float(amp.astype(np.float32).ravel().tolist())
-    reps = tuple(m.Float(np.asarray(v, np.float32).tolist()) for v in representatives(t))
-    dr.make_opaque(words, amps, *reps)
-    return words, amps, reps
-
-
 #: Blocks of the half plane (rows, columns) whose mass-weighted mean carriers stand for
 #: the table in the kept-variance estimate of a filtered lookup.
 REPRESENTATIVE_BLOCKS = (4, 8)
@@ -274,45 +200,3 @@ def representatives(t: SpectralTable) -> tuple[np.ndarray, np.ndarray, np.ndarra
                 out.append((0.0, 0.0, 0.0))
     a = np.asarray(out)
     return a[:, 0], a[:, 1], a[:, 2]
-
-
-class FilteredSampler:
-    """:class:`TableSampler` draws for a kernel filtered by a Gaussian footprint
-    (:func:`mi_gabor.filtering.filtered_kernel` per impulse): the carrier ``F`` becomes
-    ``mu = c0 C1^-1 F`` and the amplitude is multiplied by ``exp(-(e_F - e_mu) / 2)``,
-    ``e_F = 2 pi |F|^2 / a^2``, ``e_mu = 4 pi^2 c0 F . mu``; the phase is kept.
-
-    Parameters
-    ----------
-    base : TableSampler
-    inverse : list of Float
-        ``C1^-1`` (upper triangle, ``fdim`` = 2 or 3 spatial axes).
-    bandwidth : Float or float
-        ``a`` of the unfiltered kernel.
-    fdim : int
-        Spatial axes of the footprint; carriers keep their other components (0).
-    """
-
-    def __init__(self, base: TableSampler, inverse: list[Any], bandwidth: Any, fdim: int):
-        from .filtering import sym_index
-
-        self.base, self.fdim = base, fdim
-        self.c0 = 1.0 / (2.0 * math.pi * bandwidth * bandwidth)
-        self.rows = [[inverse[sym_index(i, j, fdim)] * self.c0 for j in range(fdim)]
-                     for i in range(fdim)]
-        self.e_scale = 2.0 * math.pi / (bandwidth * bandwidth)
-
-    def __call__(self, rng: Any) -> tuple[Any, list[Any], Any, Any]:
-        rng, F, phase, amp = self.base(rng)
-        mu = [F[0] * row[0] + F[1] * row[1] for row in self.rows]  # F has no 3rd component
-        f2 = F[0] * F[0] + F[1] * F[1]
-        f_mu = F[0] * mu[0] + F[1] * mu[1]
-        # e_F - e_mu >= 0; 4 pi^2 c0 = 2 pi / a^2
-        e = self.e_scale * (f2 - f_mu)
-        return rng, mu + F[self.fdim:], phase, amp * dr.exp(-0.5 * e)
-
-    def kept(self, fx: Any, fy: Any) -> Any:
-        """``exp(e_mu - e_F)`` at the carrier ``(fx, fy)``: with ``sqrt(|C0| / |C1|)``,
-        the fraction of a random-phase kernel's variance the footprint keeps."""
-        mu = [fx * row[0] + fy * row[1] for row in self.rows[:2]]
-        return dr.exp(-self.e_scale * (fx * fx + fy * fy - fx * mu[0] - fy * mu[1]))

@@ -1,9 +1,13 @@
-"""Descriptor -> colour: T(X) = H[sum_k w_k G_k(s_k R(a_k) X) + cosines], then PCA to RGB.
+"""Descriptor -> colour: T(X) = H[sum of the channel's layers], then PCA to RGB.
 
 :class:`ProceduralTexture` packs a :class:`~mi_gabor.descriptor.Descriptor` into Dr.Jit
 arrays once and evaluates it at any points of texture space (in example pixels), in 2D
-(``uv``), 3D (``solid``) or 4D (``solid_time``). The Mitsuba plugin, ``mi-gabor synth``,
-the analysis's weight refinement and the benchmarks all go through it.
+(``uv``), 3D (``solid``) or 4D (``solid_time``). Each channel is a sum of layers, one
+per kind of noise it holds (:mod:`mi_gabor.kinds`: Gabor noises, the sampled-frequency
+noise, cosine waves), mapped through the channel's H; the channels then go through the
+colour transform. This module composes them and knows nothing of any kind. The Mitsuba
+plugin, ``mi-gabor synth``, the analysis's weight refinement and the benchmarks all go
+through it.
 """
 
 from __future__ import annotations
@@ -11,7 +15,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import drjit as dr
@@ -19,15 +23,15 @@ import numpy as np
 
 from . import filtering as _filtering
 from . import noise as _noise
-from . import spectral_table as _spectral_table
 from .descriptor import HISTOGRAM_BINS, Descriptor
 from .errors import MiGaborError
+from .kinds import EvalOptions, Layer, channel_layers
+from .kinds import jit_module as _jit_module
+from .kinds import opaque as _opaque
+from .kinds.gabor import GaborLayer
 
 DOMAINS = {"uv": 2, "solid": 3, "solid_time": 4}
 
-#: Evaluate the noises of a channel in symbolic loops (one per kind of noise) rather
-#: than unrolled: a kernel of the same size for any number of noises.
-SYMBOLIC_NOISES = True
 STAGES = ("noise", "channels", "rgb")
 #: Texture filtering: ``gabor`` filters each noise by the pixel footprint, ``none``
 #: point-samples (the behaviour before filtering existed).
@@ -37,172 +41,18 @@ FILTERS = ("gabor", "none")
 PIXEL_STD = 0.5
 
 
-def _jit_module(backend: Any):
-    """The Dr.Jit AD array module of a backend (``drjit.llvm.ad`` or ``drjit.cuda.ad``)."""
-    if backend == dr.JitBackend.CUDA:
-        import drjit.cuda.ad as m
-    else:
-        import drjit.llvm.ad as m
-    return m
-
-
-def _opaque(cls: Any, values: Sequence[float], dtype: Any) -> Any:
-    """An opaque Dr.Jit array of ``values`` (rounded to ``dtype``) in memory of its own.
-
-    Built from a list, not from a numpy buffer: the LLVM backend maps a numpy buffer in
-    place and flags it unaligned unless its address is a multiple of 64 bytes, and
-    scalar loads from a flagged array compile to ``align 1`` instead of ``align 4``. The
-    kernel's hash then depends on where numpy put the buffer, and a texture of the same
-    structure misses the kernel cache now and then.
-    """
-    a = cls(np.asarray(values, dtype=dtype).ravel().tolist()) if len(values) else cls()
-    dr.make_opaque(a)
-    return a
-
-
 @dataclass
-class _ChannelArrays:
-    """One channel's parameters as Dr.Jit arrays of one backend (see ``_pack``)."""
+class _ChannelPack:
+    """One channel packed for one backend: its layers and its H."""
 
-    weight: Any  # Float[K]   w_k (unit-variance noise times w_k)
-    frequency: Any  # Float[K]
-    orientation: Any  # Float[K]
-    scale_x: Any  # Float[K]
-    scale_y: Any  # Float[K]
-    rotation: Any  # Float[K]
-    bandwidth: Any  # Float[K]
-    count: Any  # UInt32[K]
-    seed: Any  # UInt32[K]
-    cos_amplitude: Any  # Float[J]
-    cos_fx: Any  # Float[J]
-    cos_fy: Any  # Float[J]
-    cos_phase: Any  # Float[J]
+    layers: list[Layer]
     hist_values: Any  # Float[128]
     hist_range: Any  # Float[2]
-    n_noises: int
-    n_cosines: int
-    # Which noises have f = 0 (a structural fact the trace specialises on; see refresh())
-    zero_frequency: list[bool]
-    counts: list[int]  # impulses per cell of each noise, as Python ints
-    # The channel's sampled-frequency noise (mi_gabor.spectral_table), if any
-    table: Any = None  # SpectralTable
-    table_words: Any = None  # (UInt32[bins], Float[bins]): alias table, amplitudes
-    table_seed: int = 0
-    # The filtered path's per-noise rows by dimension (UInt32[K * len(_ROW_FIELDS)]; see
-    # ProceduralTexture._noise_table), rebuilt when the parameters change
-    noise_rows: dict = field(default_factory=dict)
 
-
-class _NoiseAt:
-    """One noise's parameters gathered from a channel's arrays (index ``idx``, a UInt32),
-    and the maps that every evaluation path needs: texture space -> noise space, the
-    carrier, the unit-variance factor."""
-
-    def __init__(self, arr: _ChannelArrays, idx: Any, Float: Any, depth_axis: str):
-        UInt32 = dr.uint32_array_t(Float)
-        self.Float = Float
-        self.weight = dr.gather(Float, arr.weight, idx)
-        self.frequency = dr.gather(Float, arr.frequency, idx)
-        self.orientation = dr.gather(Float, arr.orientation, idx)
-        self.scale_x = dr.gather(Float, arr.scale_x, idx)
-        self.scale_y = dr.gather(Float, arr.scale_y, idx)
-        alpha = dr.gather(Float, arr.rotation, idx)
-        self.bandwidth = dr.gather(Float, arr.bandwidth, idx)
-        self.count = dr.gather(UInt32, arr.count, idx)
-        self.seed = dr.gather(UInt32, arr.seed, idx)
-        self.cos_a, self.sin_a = dr.cos(alpha), dr.sin(alpha)
-        # Extra (solid, time) dimensions are scaled like the chosen image axis.
-        self.scale_extra = self.scale_x if depth_axis == "x" else self.scale_y
-
-    def to_noise(self, P: Sequence[Any]) -> list[Any]:
-        """``y = S R(alpha) P`` (2 to 4 coordinates)."""
-        ca, sa, sx, sy = self.cos_a, self.sin_a, self.scale_x, self.scale_y
-        y = [sx * (ca * P[0] - sa * P[1]), sy * (sa * P[0] + ca * P[1])]
-        return y + [self.scale_extra * Pi for Pi in P[2:]]
-
-    def carrier(self, gaussian: bool, dim: int) -> list[Any] | None:
-        """The carrier frequency vector, or None for a Gaussian kernel (no cosine)."""
-        if gaussian:
-            return None
-        f, theta = self.frequency, self.orientation
-        return [f * dr.cos(theta), f * dr.sin(theta)] + [self.Float(0.0)] * (dim - 2)
-
-    def norm(self, dim: int) -> Any:
-        """The factor that gives the noise unit variance."""
-        return _noise.unit_variance_scale(self.bandwidth, self.frequency,
-                                          self.Float(self.count), dim)
-
-
-#: Per noise, what a filtered lookup needs that does not depend on the lookup: one row
-#: of these words per noise (:meth:`ProceduralTexture._noise_table`), read with one
-#: packet gather per noise and lookup instead of nine gathers and the transcendentals
-#: (cos, sin, exp) and divisions that derive them, per lane. Computed with the same
-#: Dr.Jit expressions as :class:`_NoiseAt` and :func:`mi_gabor.filtering.kernel_constants`
-#: (once per noise instead of once per lane), so the values are the same.
-#: A row is three packets, read separately: 8 words every noise needs first, 4 more,
-#: and 4 only a noise with a carrier reads (a packet load transposes its words into
-#: lanes, ~5 instructions a word: a Gaussian noise skips the last 4).
-_ROW_FIELDS = ("cos_a", "sin_a", "scale_x", "scale_y", "weight", "weight_norm", "seed", "side",
-               "inv_side", "c0", "trunc_r2", "bandwidth",
-               "carrier_x", "carrier_y", "e_f", "overlap")
-_ROW_PACKETS = ((0, 8), (8, 4), (12, 4))  # (first word, words)
-
-
-class _FilteredNoiseAt(_NoiseAt):
-    """:class:`_NoiseAt` for the filtered path: also the noise's weight times its
-    unit-variance factor (``weight_norm``), its :class:`~mi_gabor.filtering.KernelConstants`
-    (``constants``) and sub-cell side (``cell_side``), gathered from the noise's row of
-    a per-noise table (``table``), or computed per lane without one."""
-
-    def __init__(self, arr: _ChannelArrays, idx: Any, Float: Any, depth_axis: str, dim: int,
-                 gaussian: bool, table: Any = None):
-        fdim = min(dim, 3)
-        if table is None:
-            super().__init__(arr, idx, Float, depth_axis)
-            self.weight_norm = self.weight * self.norm(dim)
-            carrier = self.carrier(gaussian, dim)
-            self.carrier_vec = carrier
-            self.constants = _filtering.kernel_constants(
-                self.bandwidth, None if carrier is None else carrier[:fdim], fdim)
-            self.cell_side = None
-            return
-        UInt32 = dr.uint32_array_t(Float)
-        words = []
-        for first, n in _ROW_PACKETS[:2] if gaussian else _ROW_PACKETS:
-            # Packet p of row idx: words idx * len(_ROW_FIELDS) + first + [0, n).
-            at = idx * (len(_ROW_FIELDS) // n) + first // n
-            packet = dr.gather(_filtering.array_x(UInt32), table, at, shape=(n, dr.width(idx)))
-            words += [packet[j] for j in range(n)]
-        row = {name: dr.reinterpret_array(Float, w) for name, w in zip(_ROW_FIELDS, words)}
-        self.Float = Float
-        self.cos_a, self.sin_a = row["cos_a"], row["sin_a"]
-        self.scale_x, self.scale_y = row["scale_x"], row["scale_y"]
-        self.scale_extra = self.scale_x if depth_axis == "x" else self.scale_y
-        self.bandwidth = row["bandwidth"]
-        self.seed = dr.reinterpret_array(UInt32, row["seed"])
-        self.weight, self.weight_norm = row["weight"], row["weight_norm"]
-        self.cell_side = (row["side"], row["inv_side"])
-        self.carrier_vec = None
-        e_f = overlap = None
-        if not gaussian:
-            self.carrier_vec = [row["carrier_x"], row["carrier_y"]] + [Float(0.0)] * (dim - 2)
-            e_f, overlap = row["e_f"], row["overlap"]
-        c0 = row["c0"]
-        self.constants = _filtering.KernelConstants(c0, dr.power(c0, fdim), e_f, overlap,
-                                                    row["trunc_r2"])
-
-    @staticmethod
-    def table_columns(arr: _ChannelArrays, Float: Any, depth_axis: str, dim: int) -> list[Any]:
-        """The :data:`_ROW_FIELDS` of every noise of a channel, in order (Floats of one
-        value per noise; the seed's bits reinterpreted as a Float)."""
-        UInt32 = dr.uint32_array_t(Float)
-        nz = _FilteredNoiseAt(arr, dr.arange(UInt32, arr.n_noises), Float, depth_axis, dim,
-                              False)
-        c = nz.constants
-        side, inv_side = _noise.sub_cell_side(nz.bandwidth, dim)
-        return [nz.cos_a, nz.sin_a, nz.scale_x, nz.scale_y, nz.weight, nz.weight_norm,
-                dr.reinterpret_array(Float, nz.seed), side, inv_side, c.c0, c.trunc_r2,
-                nz.bandwidth, nz.carrier_vec[0], nz.carrier_vec[1], c.e_f, c.overlap]
+    @property
+    def gabor(self) -> GaborLayer:
+        """The channel's Gabor-noise layer (always its first, possibly empty)."""
+        return self.layers[0]
 
 
 class ProceduralTexture:
@@ -220,9 +70,9 @@ class ProceduralTexture:
 
     Notes
     -----
-    Arrays are created per Dr.Jit backend on first use and kept (``self._packed``);
-    they are opaque, so :meth:`set_weights` and in-place changes through ``mi.traverse``
-    (then :meth:`refresh`) change values without recompiling.
+    Arrays are created per Dr.Jit backend on first use and kept; they are opaque, so
+    :meth:`set_weights` and in-place changes through ``mi.traverse`` (then
+    :meth:`refresh`) change values without recompiling.
     """
 
     def __init__(self, descriptor: Descriptor, seed: int | None = None, depth_axis: str = "x"):
@@ -232,72 +82,56 @@ class ProceduralTexture:
             raise MiGaborError(f"seed must be in [0, 2^32), got {seed}.")
         self.descriptor = descriptor
         self.seed = int(descriptor.seed if seed is None else seed)
-        self.depth_axis = depth_axis
-        #: Largest truncation radius of a filtered kernel, in unfiltered radii (1: the
-        #: unfiltered radius; see :func:`mi_gabor.filtering.reach`).
-        self.filter_radius = 1.0
-        #: Unroll the point-sampled noises' rows of sub-cells (where
-        #: :data:`mi_gabor.noise.UNROLL_ROWS_IMPULSES` allows): a faster kernel that
-        #: takes longer to compile. :func:`synthesize` turns it off for small grids.
-        self.unroll_rows = True
-        self._packed: dict[Any, list[_ChannelArrays]] = {}
+        self.options = EvalOptions(depth_axis=depth_axis)
+        self._packed: dict[Any, list[_ChannelPack]] = {}
         self._color: dict[Any, tuple[Any, Any]] = {}
         self._prefilter: dict[Any, list[tuple[Any, Any]]] = {}
+
+    @property
+    def depth_axis(self) -> str:
+        return self.options.depth_axis
+
+    @property
+    def filter_radius(self) -> float:
+        """Largest truncation radius of a filtered kernel, in unfiltered radii (1: the
+        unfiltered radius; see :func:`mi_gabor.filtering.reach`)."""
+        return self.options.filter_radius
+
+    @filter_radius.setter
+    def filter_radius(self, value: float) -> None:
+        self.options.filter_radius = float(value)
+
+    @property
+    def unroll_rows(self) -> bool:
+        """Unroll the point-sampled noises' rows of sub-cells (where
+        :data:`mi_gabor.noise.UNROLL_ROWS_IMPULSES` allows): a faster kernel that takes
+        longer to compile. :func:`synthesize` turns it off for small grids."""
+        return self.options.unroll_rows
+
+    @unroll_rows.setter
+    def unroll_rows(self, value: bool) -> None:
+        self.options.unroll_rows = bool(value)
 
     # ------------------------------------------------------------------ packing
 
     def _noise_seed(self, channel: int, k: int) -> int:
-        # Distinct, well-mixed seeds per (texture seed, channel, noise); computed in
-        # Python so they are identical on every backend.
+        # Distinct, well-mixed seeds per (texture seed, channel, slot k); computed in
+        # Python so they are identical on every backend (slots: mi_gabor.kinds.SEED_SLOTS).
         mix = _noise.hash_u32_int
         return mix(self.seed ^ mix(0x9E3779B9 * (channel * 4096 + k + 1)))
 
-    def _noise_seeds(self, channel: int, n: int) -> list[int]:
-        return [self._noise_seed(channel, k) for k in range(n)]
-
-    def _arrays(self, backend: Any) -> list[_ChannelArrays]:
+    def _arrays(self, backend: Any) -> list[_ChannelPack]:
         if backend not in self._packed:
             self._packed[backend] = self._pack(_jit_module(backend))
         return self._packed[backend]
 
-    def _pack(self, m: Any) -> list[_ChannelArrays]:
+    def _pack(self, m: Any) -> list[_ChannelPack]:
         out = []
         for ci, ch in enumerate(self.descriptor.channels):
-            ns, cs = ch.noises, ch.cosines
-
-            def f(values: Sequence[float]):
-                return _opaque(m.Float, values, np.float32)
-
-            def u(values: Sequence[int]):
-                return _opaque(m.UInt32, values, np.uint32)
-
-            out.append(
-                _ChannelArrays(
-                    weight=f([n.weight for n in ns]),
-                    frequency=f([n.frequency for n in ns]),
-                    orientation=f([n.orientation for n in ns]),
-                    scale_x=f([n.scale[0] for n in ns]),
-                    scale_y=f([n.scale[1] for n in ns]),
-                    rotation=f([n.rotation for n in ns]),
-                    bandwidth=f([n.bandwidth for n in ns]),
-                    count=u([n.impulses_per_cell for n in ns]),
-                    seed=u(self._noise_seeds(ci, len(ns))),
-                    cos_amplitude=f([c.amplitude for c in cs]),
-                    cos_fx=f([c.frequency[0] for c in cs]),
-                    cos_fy=f([c.frequency[1] for c in cs]),
-                    cos_phase=f([c.phase for c in cs]),
-                    hist_values=f(ch.histogram.values),
-                    hist_range=f(ch.histogram.input_range),
-                    n_noises=len(ns),
-                    n_cosines=len(cs),
-                    zero_frequency=[n.frequency == 0.0 for n in ns],
-                    counts=[n.impulses_per_cell for n in ns],
-                    table=ch.spectrum,
-                    table_words=None if ch.spectrum is None else _spectral_table.pack(
-                        ch.spectrum, m),
-                    table_seed=self._noise_seed(ci, 4095),  # the last noise slot of the channel
-                )
-            )
+            layers = channel_layers(ch, lambda k, ci=ci: self._noise_seed(ci, k), m,
+                                    self.options)
+            out.append(_ChannelPack(layers, _opaque(m.Float, ch.histogram.values, np.float32),
+                                    _opaque(m.Float, ch.histogram.input_range, np.float32)))
         return out
 
     def _color_arrays(self, backend: Any):
@@ -308,9 +142,27 @@ class ProceduralTexture:
             self._color[backend] = (mean, basis)
         return self._color[backend]
 
-    def parameter_arrays(self, backend: Any = None) -> list[_ChannelArrays]:
-        """The packed arrays of a backend (default LLVM), for ``traverse`` and AD."""
-        return self._arrays(dr.JitBackend.LLVM if backend is None else backend)
+    def layers(self, backend: Any = None) -> list[list[Layer]]:
+        """Per channel, its packed layers for a backend (default LLVM)."""
+        return [c.layers for c in self._arrays(dr.JitBackend.LLVM if backend is None
+                                               else backend)]
+
+    def parameter_arrays(self, backend: Any = None) -> list[GaborLayer]:
+        """Per channel, its Gabor-noise layer for a backend (default LLVM): the arrays
+        that ``traverse`` exposes and AD differentiates."""
+        return [c.gabor for c in self._arrays(dr.JitBackend.LLVM if backend is None
+                                              else backend)]
+
+    def parameters(self, backend: Any = None) -> list[dict[str, Any]]:
+        """Per channel, its layers' differentiable arrays by name
+        (:meth:`mi_gabor.kinds.base.Layer.parameters`)."""
+        out = []
+        for layers in self.layers(backend):
+            params: dict[str, Any] = {}
+            for layer in layers:
+                params.update(layer.parameters())
+            out.append(params)
+        return out
 
     # ------------------------------------------------------------------ evaluation
 
@@ -318,7 +170,7 @@ class ProceduralTexture:
         self, X: Sequence[Any], footprint: Any = None, active: Any = True,
         gradient: bool = False,
     ) -> list[Any]:
-        """Per channel, ``sum_k w_k G_k(...) + sum cosines`` (before H).
+        """Per channel, the sum of its layers (before H).
 
         Parameters
         ----------
@@ -327,9 +179,9 @@ class ProceduralTexture:
         footprint : sequence of sequences of Float, optional
             Axes ``f_j`` of a Gaussian pixel footprint per point, in example pixels:
             covariance ``sum_j f_j f_j^T`` over the spatial axes (each ``f_j`` has
-            ``len(X)`` components; a time component is ignored). Every noise and
-            cosine is filtered by it (:mod:`mi_gabor.filtering`). ``None``: point
-            evaluation, bit for bit as without filtering.
+            ``len(X)`` components; a time component is ignored). Every layer is
+            filtered by it (:mod:`mi_gabor.filtering`). ``None``: point evaluation, bit
+            for bit as without filtering.
         active : Bool, optional
             Lanes to evaluate (Mitsuba's ``active`` mask); the others get 0.
         gradient : bool
@@ -370,250 +222,33 @@ class ProceduralTexture:
         if dim not in (2, 3, 4):
             raise MiGaborError(f"texture points must have 2, 3 or 4 coordinates, got {dim}.")
         Float = type(X[0])
-        UInt32 = dr.uint32_array_t(Float)
         backend = dr.backend_v(X[0])
         if footprint is not None:
             footprint = [list(f) for f in footprint]
             if any(len(f) != dim for f in footprint):
                 raise MiGaborError(f"footprint axes must have {dim} components like the points.")
         out, removed, evaluated = [], [], Float(0.0)
-        for arr in self._arrays(backend):
+        packs = self._arrays(backend)
+        for pack in packs:
             total = dr.zeros(Float, dr.width(X[0]))
             removed_var = Float(0.0)
             grad = [dr.zeros(Float, dr.width(X[0])) for _ in range(dim)]
-            plain = footprint is None and grads is None
-            if plain:
-                total = self._unfiltered_noises(arr, X, active, total)
-            if arr.table is not None:
-                total = self._sampled_noise(arr, X, footprint, active, total, grad, grads)
+            for layer in pack.layers:
                 if footprint is not None:
-                    total, removed_sampled = total
-                    removed_var = removed_var + removed_sampled
-            if footprint is not None:
-                total, removed_var, evaluated = self._filtered_noises(
-                    arr, X, footprint, active, total, removed_var, evaluated)
-            # The gradient path (no footprint, ``grads``) unrolls its noises.
-            for k in range(arr.n_noises if footprint is None and grads is not None else 0):
-                nz = _NoiseAt(arr, UInt32(k), Float, self.depth_axis)
-                w, a, seed, ca, sa = nz.weight, nz.bandwidth, nz.seed, nz.cos_a, nz.sin_a
-                sx, sy, s_extra = nz.scale_x, nz.scale_y, nz.scale_extra
-                y = nz.to_noise(X)
-                carrier = nz.carrier(arr.zero_frequency[k], dim)
-                # The impulse count is structure (not a traversed parameter): a Python int
-                # lets gabor_noise unroll the impulse loop.
-                n_imp = arr.counts[k]
-                norm = nz.norm(dim)
-                g, gy = _noise.gabor_noise(y, a, carrier, n_imp, seed, active, gradient=True)
-                total = dr.fma(w * norm, g, total)
-                # d/dX = (S R(alpha))^T d/dy, the extra axes scaled like the chosen one
-                gx = [sx * ca * gy[0] + sy * sa * gy[1], sy * ca * gy[1] - sx * sa * gy[0]]
-                gx += [s_extra * gi for gi in gy[2:]]
-                grad = [dr.fma(w * norm, gi, acc) for gi, acc in zip(gx, grad)]
-            for j in range(arr.n_cosines):
-                idx = UInt32(j)
-                amp = dr.gather(Float, arr.cos_amplitude, idx)
-                fx = dr.gather(Float, arr.cos_fx, idx)
-                fy = dr.gather(Float, arr.cos_fy, idx)
-                ph = dr.gather(Float, arr.cos_phase, idx)
-                if footprint is not None:
-                    att = _filtering.cosine_attenuation(fx, fy, footprint)
-                    removed_var = dr.fma(0.5 * amp * amp, 1.0 - att * att, removed_var)
-                    amp = amp * att
-                arg = 2.0 * math.pi * (fx * X[0] + fy * X[1]) + ph
-                total = dr.fma(amp, dr.cos(arg), total)
-                if grads is not None:
-                    slope = -2.0 * math.pi * amp * dr.sin(arg)
-                    grad[0] = dr.fma(slope, fx, grad[0])
-                    grad[1] = dr.fma(slope, fy, grad[1])
+                    total, removed_var, evaluated = layer.filtered(
+                        X, footprint, active, total, removed_var, evaluated)
+                elif grads is not None:
+                    total, grad = layer.gradient(X, active, total, grad)
+                else:
+                    total = layer.point(X, active, total)
             out.append(total)
             if grads is not None:
                 grads.append(grad)
             removed.append(dr.sqrt(dr.maximum(removed_var, 0.0)))
         if footprint is None:
-            evaluated = Float(float(sum(a.n_noises for a in self._arrays(backend))))
-            return out, None, evaluated
+            n = sum(layer.noises_per_lookup() for pack in packs for layer in pack.layers)
+            return out, None, Float(float(n))
         return out, removed, evaluated
-
-    def _unfiltered_noises(self, arr: _ChannelArrays, X: Sequence[Any], active: Any,
-                           total: Any) -> Any:
-        """``total + sum_k w_k G_k`` over the channel's noises, point-sampled."""
-        def add(idx, gaussian, n_imp, unrolled, total):
-            return (self._add_noise(arr, idx, X, gaussian, n_imp, active, total),)
-
-        return self._loop_noises(arr, active, add, (total,), type(X[0]))[0]
-
-    def _noise_groups(self, arr: _ChannelArrays) -> tuple[bool, dict[tuple[bool, int], list[int]]]:
-        """The channel's noises by kind (Gaussian or not, impulse count), and whether
-        they are unrolled (one copy each in the kernel) rather than looped over."""
-        groups: dict[tuple[bool, int], list[int]] = {}
-        for k in range(arr.n_noises):
-            groups.setdefault((arr.zero_frequency[k], arr.counts[k]), []).append(k)
-        # Reverse-mode derivatives through such a loop need Dr.Jit's general (taped) loop
-        # differentiation: with derivatives enabled, the noises stay unrolled.
-        unrolled = not SYMBOLIC_NOISES or dr.grad_enabled(arr.weight, arr.frequency)
-        return unrolled, groups
-
-    def _loop_noises(self, arr: _ChannelArrays, active: Any, add: Callable[..., Any],
-                     state: tuple[Any, ...], Float: Any) -> tuple[Any, ...]:
-        """``state = add(k, gaussian, n_imp, unrolled, *state)`` over the channel's
-        noises ``k`` (UInt32): noises of one kind share one symbolic loop over their
-        indices, so that the kernel, and its compile time, do not grow with the number
-        of noises, and descriptors of other noise counts reuse it."""
-        UInt32 = dr.uint32_array_t(Float)
-        unrolled, groups = self._noise_groups(arr)
-        for (gaussian, n_imp), ks in groups.items():
-            if unrolled:
-                for k in ks:
-                    state = add(UInt32(k), gaussian, n_imp, True, *state)
-                continue
-            index = _opaque(UInt32, ks, np.uint32)
-            n = dr.opaque(UInt32, len(ks))
-
-            def body(i, state, index=index, gaussian=gaussian, n_imp=n_imp):
-                k = dr.gather(UInt32, index, i)
-                return i + 1, add(k, gaussian, n_imp, False, *state)
-
-            _, state = dr.while_loop(
-                state=(UInt32(0), tuple(state)),
-                cond=lambda i, state, n=n: (i < n) & active,
-                body=body,
-                labels=("noise", "state"),
-                max_iterations=-1,
-            )
-        return tuple(state)
-
-    def _filtered_noises(self, arr: _ChannelArrays, X: Sequence[Any], footprint: Any,
-                         active: Any, total: Any, removed_var: Any, evaluated: Any):
-        """``(total, removed_var, evaluated)`` plus the channel's noises filtered by the
-        footprint: the sum, the variance the footprint removed, the noises evaluated."""
-        Float = type(X[0])
-        width = dr.width(X[0])
-        # Loop state of the points' width (literals of width 1 would change width in it).
-        state = tuple(v + dr.zeros(Float, width) for v in (total, removed_var, evaluated))
-
-        table = self._noise_table(arr, len(X))
-
-        def add(idx, gaussian, n_imp, unrolled, total, removed_var, evaluated):
-            # Unrolled (derivatives enabled): per lane, so that they flow to the arrays.
-            return self._add_filtered_noise(arr, idx, X, footprint, gaussian, n_imp,
-                                            not unrolled, active, total, removed_var,
-                                            evaluated, None if unrolled else table)
-
-        return self._loop_noises(arr, active, add, state, Float)
-
-    def _add_filtered_noise(self, arr: _ChannelArrays, idx: Any, X: Sequence[Any],
-                            footprint: Any, gaussian: bool, n_imp: int, unroll_rows: bool,
-                            active: Any, total: Any, removed_var: Any, evaluated: Any,
-                            table: Any = None):
-        """One noise (index ``idx``, UInt32) filtered by the footprint, added to
-        ``(total, removed_var, evaluated)``. A noise whose kept variance is negligible is
-        skipped (faded out) on the lanes where it is. ``table``: the channel's per-noise
-        rows (:meth:`_noise_table`), or None to derive them per lane."""
-        Float = type(X[0])
-        dim = len(X)
-        fdim = min(dim, 3)
-        nz = _FilteredNoiseAt(arr, idx, Float, self.depth_axis, dim, gaussian, table)
-        w, a, seed, consts = nz.weight, nz.bandwidth, nz.seed, nz.constants
-        y = nz.to_noise(X)
-        carrier = nz.carrier_vec
-        sigma = _filtering.covariance([nz.to_noise(fj)[:fdim] for fj in footprint], fdim)
-        q, mu, amp, kept, root = _filtering.filtered_kernel(
-            a, None if carrier is None else carrier[:fdim], sigma, fdim, consts, with_root=True
-        )
-        if dim == 4:  # time is not filtered: the unfiltered envelope along it
-            q = [*q[:3], Float(0.0), *q[3:5], Float(0.0), *q[5:], Float(0.0)]
-            q.append(math.pi * a * a)
-            if mu is not None:
-                mu = [*mu, Float(0.0)]
-        # Truncated farther than unfiltered: a widened kernel cut at the
-        # unfiltered radius misses impulses and is not the footprint's average.
-        reach, scale = None, 1.0
-        if self.filter_radius > 1.0:
-            reach = _filtering.reach(sigma, a, fdim, self.filter_radius, consts.c0)
-            scale = Float(reach) * (1.0 / _noise.SUBDIVISION[dim])
-        if dim == 4:  # the time axis's unfiltered envelope is in det Q
-            kept = kept * _filtering.truncation_kept(_filtering.sym_det(q, dim), a, dim, scale,
-                                                     consts.trunc_r2)
-        else:  # the same from |C0| / |C1|, without Q's determinant
-            kept = kept * _filtering.truncation_kept_root(root, dim, scale)
-        weight = _filtering.fade(kept)
-        live = (weight > 0.0) & active
-        # The impulse count is structure (not a traversed parameter): a Python int lets
-        # gabor_noise unroll the impulse loop (and, inside the loop over noises, its rows).
-        g = _noise.gabor_noise(y, a, mu, n_imp, seed, live, envelope=q, radius_cells=reach,
-                               unroll_rows=unroll_rows, cell_side=nz.cell_side)
-        # Selects, not products: a footprint too large for float32 makes amp and
-        # kept inf * 0 = NaN on lanes that drop the noise anyway.
-        total = dr.fma(dr.select(live, nz.weight_norm * amp * weight, 0.0), g, total)
-        kept_eval = dr.select(live, weight * weight * dr.minimum(kept, 1.0), 0.0)
-        removed_var = dr.fma(w * w, 1.0 - kept_eval, removed_var)
-        evaluated = evaluated + dr.select(live, 1.0, 0.0)
-        return total, removed_var, evaluated
-
-    def _sampled_noise(self, arr: _ChannelArrays, X: Sequence[Any], footprint: Any,
-                       active: Any, total: Any, grad: list[Any], grads: Any) -> Any:
-        """``total + w G(X)`` for the channel's sampled-frequency noise (its impulses draw
-        their carriers from the table); with ``grads``, its derivative goes into ``grad``.
-        With a footprint, ``(total, removed variance)``: every impulse's kernel is the
-        filtered one (:class:`~mi_gabor.spectral_table.FilteredSampler`, on the same
-        impulses), and the variance kept is the table's mean of the per-carrier fraction
-        over its :func:`~mi_gabor.spectral_table.representatives`."""
-        t = arr.table
-        Float = type(X[0])
-        UInt32 = dr.uint32_array_t(Float)
-        dim = len(X)
-        words, amps, reps = arr.table_words
-        sampler = _spectral_table.TableSampler(words, amps, t.side, Float, dim)
-        norm = dr.opaque(Float, t.weight * _spectral_table.unit_variance_scale(
-            t.bandwidth, t.impulses_per_cell, dim))
-        seed = dr.opaque(UInt32, arr.table_seed)
-        a = dr.opaque(Float, t.bandwidth)
-        if footprint is not None:
-            fdim = min(dim, 3)
-            sigma = _filtering.covariance([f[:fdim] for f in footprint], fdim)
-            q, _, amp, kept = _filtering.filtered_kernel(a, None, sigma, fdim)
-            filtered = _spectral_table.FilteredSampler(sampler, [2.0 * x for x in q], a, fdim)
-            if dim == 4:  # time is not filtered: the unfiltered envelope along it
-                q = [*q[:3], Float(0.0), *q[3:5], Float(0.0), *q[5:], Float(0.0)]
-                q.append(math.pi * a * a)
-            share = Float(0.0)
-            for i in range(dr.width(reps[2])):
-                idx = UInt32(i)
-                share = dr.fma(dr.gather(Float, reps[2], idx),
-                               filtered.kept(dr.gather(Float, reps[0], idx),
-                                             dr.gather(Float, reps[1], idx)), share)
-            reach, scale = None, 1.0  # filter_radius as for the other noises
-            if self.filter_radius > 1.0:
-                reach = _filtering.reach(sigma, a, fdim, self.filter_radius)
-                scale = Float(reach) * (1.0 / _noise.SUBDIVISION[dim])
-            kept = kept * share * _filtering.truncation_kept(_filtering.sym_det(q, dim), a, dim,
-                                                             scale)
-            g = _noise.gabor_noise(list(X), a, None, t.impulses_per_cell, seed, active,
-                                   envelope=q, sampler=filtered, radius_cells=reach)
-            # A select, not a product: a footprint too large for float32 gives inf * 0.
-            total = dr.fma(dr.select(active, norm * amp, 0.0), g, total)
-            w2 = t.weight * t.weight
-            return total, w2 * (1.0 - dr.select(active, dr.minimum(kept, 1.0), 0.0))
-        out = _noise.gabor_noise(list(X), a, None, t.impulses_per_cell, seed, active,
-                                 gradient=grads is not None, sampler=sampler)
-        if grads is None:
-            return dr.fma(norm, out, total)
-        g, gy = out
-        for i, gi in enumerate(gy):
-            grad[i] = dr.fma(norm, gi, grad[i])
-        return dr.fma(norm, g, total)
-
-    def _add_noise(self, arr: _ChannelArrays, idx: Any, X: Sequence[Any], gaussian: bool,
-                   n_imp: int, active: Any, total: Any) -> Any:
-        """``total + w_k G_k(S R X)`` for the noise of index ``idx`` (UInt32)."""
-        nz = _NoiseAt(arr, idx, type(X[0]), self.depth_axis)
-        y = nz.to_noise(X)
-        carrier = nz.carrier(gaussian, len(X))
-        # The impulse count is structure (not a traversed parameter): a Python int lets
-        # gabor_noise unroll the impulse loop.
-        g = _noise.gabor_noise(y, nz.bandwidth, carrier, n_imp, nz.seed, active,
-                               unroll_rows=self.unroll_rows)
-        return dr.fma(nz.weight * nz.norm(len(X)), g, total)
 
     def channels(
         self, X: Sequence[Any], footprint: Any = None, active: Any = True
@@ -651,41 +286,15 @@ class ProceduralTexture:
 
     def prepare_filtering(self, backend: Any = None, dims: Sequence[int] = (2, 3, 4)) -> None:
         """Build the prefiltered-H and sRGB tables of a backend now (default LLVM), and
-        the per-noise rows of points of ``dims`` coordinates; call it before filtered
-        evaluations are traced inside a symbolic loop or a virtual call, where new
-        arrays cannot be created."""
+        what each layer builds on first use for points of ``dims`` coordinates; call it
+        before filtered evaluations are traced inside a symbolic loop or a virtual call,
+        where new arrays cannot be created."""
         backend = dr.JitBackend.LLVM if backend is None else backend
         self._prefilter_tables(backend)
         _filtering.srgb_table(backend)
-        for arr in self._arrays(backend):
-            for dim in dims:
-                self._noise_table(arr, dim)
-
-    def _noise_table(self, arr: _ChannelArrays, dim: int) -> Any:
-        """The channel's per-noise rows for points of ``dim`` coordinates
-        (:data:`_ROW_FIELDS`, UInt32 words), built on first use; None where they cannot
-        be built now (inside a symbolic scope: the filtered path then derives them per
-        lane, the same values) or the channel has no noise."""
-        if not arr.n_noises:
-            return None
-        if dim not in arr.noise_rows:
-            if dr.flag(dr.JitFlag.SymbolicScope):
-                return None
-            m = _jit_module(dr.backend_v(arr.weight))
-            with dr.suspend_grad():
-                cols = _FilteredNoiseAt.table_columns(arr, m.Float, self.depth_axis, dim)
-                dr.eval(cols)
-            words = np.stack([np.asarray(c, dtype=np.float32) for c in cols], axis=1)
-            arr.noise_rows[dim] = _opaque(m.UInt32, words.view(np.uint32), np.uint32)
-        return arr.noise_rows[dim]
-
-    def _refresh_noise_tables(self, arr: _ChannelArrays) -> None:
-        # New parameter values: rebuild the rows already built (not lazily: the next
-        # evaluation may be traced where arrays cannot be created).
-        dims = list(arr.noise_rows)
-        arr.noise_rows = {}
-        for dim in dims:
-            self._noise_table(arr, dim)
+        for pack in self._arrays(backend):
+            for layer in pack.layers:
+                layer.prepare(dims)
 
     def _prefilter_tables(self, backend: Any) -> list[tuple[Any, Any]]:
         # Built on the first filtered evaluation only (a few ms per channel); H is not a
@@ -709,7 +318,7 @@ class ProceduralTexture:
         return self._prefilter[backend]
 
     @staticmethod
-    def _histogram(v: Any, arr: _ChannelArrays) -> Any:
+    def _histogram(v: Any, arr: _ChannelPack) -> Any:
         Float = type(v)
         UInt32 = dr.uint32_array_t(Float)
         lo = dr.gather(Float, arr.hist_range, UInt32(0))
@@ -722,7 +331,7 @@ class ProceduralTexture:
         return dr.lerp(h0, h1, frac)
 
     @staticmethod
-    def _histogram_slope(v: Any, arr: _ChannelArrays) -> Any:
+    def _histogram_slope(v: Any, arr: _ChannelPack) -> Any:
         """dH/dv of :meth:`_histogram` (0 where H is clamped)."""
         Float = type(v)
         UInt32 = dr.uint32_array_t(Float)
@@ -808,25 +417,21 @@ class ProceduralTexture:
     # ------------------------------------------------------------------ parameters
 
     def refresh(self) -> None:
-        """Re-read which noises have zero frequency after their arrays were changed in
-        place (e.g. through ``mi.traverse``); the next evaluation traces accordingly."""
-        for arrays in self._packed.values():
-            for arr in arrays:
-                if arr.n_noises:
-                    arr.zero_frequency = (np.asarray(arr.frequency) == 0.0).tolist()
-                self._refresh_noise_tables(arr)
+        """Re-read what the layers derive from their parameters after those were changed
+        in place (e.g. through ``mi.traverse``); the next evaluation traces accordingly."""
+        for packs in self._packed.values():
+            for pack in packs:
+                for layer in pack.layers:
+                    layer.refresh()
 
     def set_weights(self, channel: int, weights: Sequence[float], backend: Any = None) -> None:
-        """Replace one channel's noise weights (no recompilation)."""
-        arrays = self._arrays(dr.JitBackend.LLVM if backend is None else backend)
-        arr = arrays[channel]
-        if len(weights) != arr.n_noises:
+        """Replace one channel's Gabor-noise weights (no recompilation)."""
+        layer = self._arrays(dr.JitBackend.LLVM if backend is None else backend)[channel].gabor
+        if len(weights) != layer.n_noises:
             raise MiGaborError(
-                f"channel {channel} has {arr.n_noises} noises, got {len(weights)} weights."
+                f"channel {channel} has {layer.n_noises} noises, got {len(weights)} weights."
             )
-        m = _jit_module(dr.backend_v(arr.weight) if arr.n_noises else dr.JitBackend.LLVM)
-        arr.weight = _opaque(m.Float, weights, np.float32)
-        self._refresh_noise_tables(arr)
+        layer.set_weights(weights)
 
 
 # ----------------------------------------------------------------------------- grids

@@ -14,6 +14,7 @@ import pytest
 
 from mi_gabor import filtering, scenes
 from mi_gabor.descriptor import Descriptor, GaborNoise
+from mi_gabor.kinds.gabor import GaborLayer
 from mi_gabor.texture import ProceduralTexture
 
 from .helpers import gray_descriptor, rgb_descriptor
@@ -81,7 +82,7 @@ def test_per_noise_rows_give_the_per_lane_values(dim, make, monkeypatch):
                if arr.n_noises)
     # The same lookups with the rows derived per lane (what a trace does where the
     # table cannot be built).
-    monkeypatch.setattr(ProceduralTexture, "_noise_table", lambda self, arr, dim: None)
+    monkeypatch.setattr(GaborLayer, "noise_table", lambda self, dim: None)
     per_lane = tex.filtered_noise_sum(X, f)
     for a, b in zip(with_rows[0] + with_rows[1] + [with_rows[2]],
                     per_lane[0] + per_lane[1] + [per_lane[2]]):
@@ -125,12 +126,12 @@ def test_rows_are_not_built_inside_a_symbolic_scope():
     seen = []
 
     def body(i):
-        seen.append(tex._noise_table(arr, 2))
+        seen.append(arr.noise_table(2))
         return (i + 1,)
 
     dr.while_loop((m.UInt32(0),), lambda i: i < 1, body)
     assert seen and all(t is None for t in seen)
-    assert tex._noise_table(arr, 2) is not None
+    assert arr.noise_table(2) is not None
 
 
 @pytest.mark.parametrize("dim", [2, 3])

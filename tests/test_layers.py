@@ -14,6 +14,7 @@ REPO = Path(__file__).resolve().parent.parent
 #: Folder -> (package name, layer rank).
 PACKAGES = {
     "mi_gabor": ("mi_gabor", 0),
+    "mi_gabor/kinds": ("mi_gabor.kinds", 0),
     "analysis": ("mi_gabor.analysis", 1),
     "comparisons": ("mi_gabor.comparisons", 2),
     "mi_gabor/app": ("mi_gabor.app", 3),

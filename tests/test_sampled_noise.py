@@ -241,7 +241,7 @@ def test_plugin_filters_a_sampled_descriptor(tmp_path):
     for filt in ("gabor", "none"):
         tex = mi.load_dict({"type": "gabor_noise", "filename": str(path), "filter": filt})
         assert f"filter = {filt}" in str(tex)
-        assert "0/0 + sampled noise (32x32 table)" in str(tex)  # to_string shows the table
+        assert "0 noises, sampled noise (32x32 table)" in str(tex)  # to_string shows the table
 
 
 def test_sampled_analysis_recovers_the_spectrum():
