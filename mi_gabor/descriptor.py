@@ -36,12 +36,15 @@ if TYPE_CHECKING:  # spectral_table imports Dr.Jit: loaded only where a table is
     from .spectral_table import SpectralTable
 
 FORMAT = "mi-gabor-descriptor"
-#: The newest version. Version 3 adds a channel's optional ``spectrum`` (a sampled-frequency
-#: noise, :mod:`mi_gabor.spectral_table`); :meth:`Descriptor.save` writes version 2, as
-#: before, for a descriptor without one, so such files stay readable by older mi-gabor.
+#: The newest version. Version 4 adds a channel's optional ``layers``: noises of the kinds
+#: registered in :mod:`mi_gabor.kinds` beyond the Gabor noises, cosines and sampled table
+#: (each a JSON object with its ``kind``). Version 3 adds a channel's optional
+#: ``spectrum`` (a sampled-frequency noise, :mod:`mi_gabor.spectral_table`).
+#: :meth:`Descriptor.save` writes the oldest version that holds the descriptor (2 without
+#: a table or layers, 3 with a table), so such files stay readable by older mi-gabor.
 #: Version 1 (indented, float64 values, noises as objects, H as 128 floats) still loads.
-VERSION = 3
-READABLE_VERSIONS = (1, 2, 3)
+VERSION = 4
+READABLE_VERSIONS = (1, 2, 3, 4)
 HISTOGRAM_BINS = 128
 
 #: Power of the spectral blob relative to its peak on the ellipse that
@@ -196,13 +199,15 @@ class HistogramMap:
 
 @dataclass(frozen=True)
 class Channel:
-    """One decorrelated colour channel: its noises, cosine waves and H, and optionally
-    one sampled-frequency noise (:class:`~mi_gabor.spectral_table.SpectralTable`)."""
+    """One decorrelated colour channel: its noises, cosine waves and H, optionally one
+    sampled-frequency noise (:class:`~mi_gabor.spectral_table.SpectralTable`) and
+    layers of further kinds (:class:`~mi_gabor.kinds.base.LayerParams`, format 4)."""
 
     noises: tuple[GaborNoise, ...]
     cosines: tuple[CosineWave, ...]
     histogram: HistogramMap
     spectrum: SpectralTable | None = None
+    layers: tuple[Any, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -265,6 +270,14 @@ class Descriptor:
     def n_cosines(self) -> int:
         return sum(len(c.cosines) for c in self.channels)
 
+    def n_layers(self) -> dict[str, int]:
+        """Format-4 layers (:attr:`Channel.layers`) by kind, all channels together."""
+        out: dict[str, int] = {}
+        for c in self.channels:
+            for layer in c.layers:
+                out[layer.KIND] = out.get(layer.KIND, 0) + 1
+        return out
+
     def nbytes(self) -> dict[str, int]:
         """Bytes that the evaluator keeps in memory, as float32/uint32 arrays.
 
@@ -286,6 +299,7 @@ class Descriptor:
             "color": (3 + 3 * self.n_channels) * 4,
             "spectra": sum(8 * math.prod(half_plane_shape(c.spectrum.side)) + 400
                            for c in self.channels if c.spectrum is not None),
+            "layers": sum(layer.nbytes() for c in self.channels for layer in c.layers),
         }
         out["total"] = sum(out.values())
         return out
@@ -311,9 +325,10 @@ class Descriptor:
         range, base64-encoded. Loading it gives :meth:`compact`, not ``self``.
         """
         sampled = any(c.spectrum is not None for c in self.channels)
+        layered = any(c.layers for c in self.channels)
         return {
             "format": FORMAT,
-            "version": VERSION if sampled else 2,
+            "version": 4 if layered else (3 if sampled else 2),
             "seed": self.seed,
             "example": {
                 "width": self.example.width,
@@ -343,6 +358,8 @@ class Descriptor:
                     },
                     "histogram": _encode_histogram(c.histogram),
                     **({} if c.spectrum is None else {"spectrum": _encode_table(c.spectrum)}),
+                    **({} if not c.layers else {
+                        "layers": [{"kind": layer.KIND, **layer.to_json()} for layer in c.layers]}),
                 }
                 for c in self.channels
             ],
@@ -434,6 +451,12 @@ class Descriptor:
 
 #: H's values are stored as this many steps over their range (16 bits).
 H_LEVELS = 65535
+
+
+def float32_json(values: Any, where: str) -> Any:
+    """Floats as the descriptor's JSON stores them: the shortest decimals that give back
+    the same float32 (a float or a list; for a kind's :meth:`LayerParams.to_json`)."""
+    return _f32(values, where)
 
 
 def _f32(values: Any, where: str) -> Any:
@@ -643,11 +666,32 @@ class _Parser:
             exponent=float(self.number(t["exponent"], f"{where}.exponent")),
         )
 
+    def layers(self, data: Any, where: str) -> tuple[Any, ...]:
+        """Version 4's layers: objects whose ``kind`` names a registered kind, each read
+        by its own :meth:`~mi_gabor.kinds.base.LayerParams.from_json`."""
+        from .kinds.registry import LAYER_KINDS  # runs mi_gabor.kinds: every kind registered
+
+        out = []
+        for i, item in enumerate(self.array(data, where)):
+            w = f"{where}[{i}]"
+            if not isinstance(item, dict):
+                raise self.fail(w, "must be a JSON object")
+            kind = item.get("kind")
+            if kind not in LAYER_KINDS:
+                known = ", ".join(sorted(LAYER_KINDS)) or "none"
+                raise self.fail(f"{w}.kind", f"is {kind!r}, not a kind of noise this mi-gabor "
+                                             f"evaluates (known: {known})")
+            fields = {k: v for k, v in item.items() if k != "kind"}
+            out.append(LAYER_KINDS[kind].from_json(self, fields, w))
+        return tuple(out)
+
     def channel(self, data: Any, where: str) -> Channel:
-        v3 = getattr(self, "version", VERSION) >= 3
-        c = self.obj(data, where, {"noises", "cosines", "histogram"},
-                     {"spectrum"} if v3 else frozenset())
+        version = getattr(self, "version", VERSION)
+        optional = ({"spectrum"} if version >= 3 else set()) | (
+            {"layers"} if version >= 4 else set())
+        c = self.obj(data, where, {"noises", "cosines", "histogram"}, optional)
         spectrum = self.spectrum(c["spectrum"], f"{where}.spectrum") if "spectrum" in c else None
+        layers = self.layers(c["layers"], f"{where}.layers") if "layers" in c else ()
         if getattr(self, "version", VERSION) >= 2:
             c = {
                 "noises": self.rows(c["noises"], f"{where}.noises",
@@ -703,4 +747,5 @@ class _Parser:
         )
         if any(b < a for a, b in zip(values, values[1:])):
             raise self.fail(f"{where}.histogram.values", "must be non-decreasing")
-        return Channel(tuple(noises), tuple(cosines), HistogramMap((lo, hi), values), spectrum)
+        return Channel(tuple(noises), tuple(cosines), HistogramMap((lo, hi), values), spectrum,
+                       layers)

@@ -31,6 +31,8 @@ MAX_INT_DIGITS = 20
 MAX_NOISES = 32
 #: Cosine waves per channel.
 MAX_COSINES = 32
+#: Format-4 layers per channel (each is evaluated in a loop of its own).
+MAX_LAYERS = 8
 #: Largest example side, pixels (the uv mapping scales texture space by it).
 MAX_EXAMPLE_SIDE = 65536
 #: Longest example name, characters.
@@ -67,6 +69,12 @@ def _fail(source: str, where: str, problem: str) -> MiGaborError:
 
 def _in(source: str, where: str, value: float, kind: str) -> None:
     lo, hi = RANGES[kind]
+    check_range(source, where, value, lo, hi)
+
+
+def check_range(source: str, where: str, value: float, lo: float, hi: float) -> None:
+    """Raise the loader's one-sentence error unless ``lo <= value <= hi`` (finite, within
+    float32): for a kind's :meth:`~mi_gabor.kinds.base.LayerParams.check_limits`."""
     if not (math.isfinite(value) and abs(value) <= _F32_MAX and lo <= value <= hi):
         raise _fail(source, where, f"must be in [{lo:g}, {hi:g}], got {value!r}")
 
@@ -125,6 +133,11 @@ def check_limits(d: Any, source: str = "descriptor") -> None:
             _in(source, f"{w}.histogram.values[{i}]", v, "histogram_value")
         if ch.spectrum is not None:
             _check_spectrum(source, f"{w}.spectrum", ch.spectrum)
+        if len(ch.layers) > MAX_LAYERS:
+            raise _fail(source, f"{w}.layers",
+                        f"has {len(ch.layers)} entries, at most {MAX_LAYERS} are allowed")
+        for k, layer in enumerate(ch.layers):  # each kind knows its own ranges
+            layer.check_limits(source, f"{w}.layers[{k}]")
 
 
 def _check_spectrum(source: str, w: str, t: Any) -> None:

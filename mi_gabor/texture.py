@@ -155,12 +155,17 @@ class ProceduralTexture:
 
     def parameters(self, backend: Any = None) -> list[dict[str, Any]]:
         """Per channel, its layers' differentiable arrays by name
-        (:meth:`mi_gabor.kinds.base.Layer.parameters`)."""
+        (:meth:`mi_gabor.kinds.base.Layer.parameters`): the Gabor noises' as they are
+        (``weight``, ``frequency``), another layer's as ``<kind>.<name>``, or
+        ``<kind><i>.<name>`` where the channel has several layers of the kind."""
         out = []
         for layers in self.layers(backend):
-            params: dict[str, Any] = {}
-            for layer in layers:
-                params.update(layer.parameters())
+            params: dict[str, Any] = dict(layers[0].parameters())
+            kinds = [layer.kind for layer in layers[1:]]
+            for i, layer in enumerate(layers[1:]):
+                prefix = layer.kind if kinds.count(layer.kind) == 1 else (
+                    f"{layer.kind}{kinds[:i].count(layer.kind)}")
+                params.update({f"{prefix}.{k}": v for k, v in layer.parameters().items()})
             out.append(params)
         return out
 

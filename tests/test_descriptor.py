@@ -47,7 +47,7 @@ def _broken(edit):
 @pytest.mark.parametrize(
     ("edit", "field", "words"),
     [
-        (lambda d: d.update(version=99), "version", "versions 1, 2 and 3"),
+        (lambda d: d.update(version=99), "version", "versions 1, 2, 3 and 4"),
         (lambda d: d.pop("seed"), "seed", "missing"),
         (lambda d: d.update(colour=1), "colour", "not a known field"),
         (lambda d: d["example"].update(width="64"), "example.width", "integer"),

@@ -82,8 +82,8 @@ def test_bundled_descriptors_are_compact(name):
     path = bundled.descriptor(name)
     text = path.read_text()
     data = json.loads(text)
-    # No sampled-spectrum table: written as version 2, readable by older mi-gabor
-    assert data["version"] == 2 and VERSION == 3
+    # No sampled-spectrum table, no layers: written as version 2, readable by older mi-gabor
+    assert data["version"] == 2 and VERSION == 4
     assert path.stat().st_size <= 4096, f"{name}: {path.stat().st_size} bytes"
     assert text.count("\n") == 1  # one line
     for ch in data["channels"]:

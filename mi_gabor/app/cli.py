@@ -65,7 +65,8 @@ def describe(d, source: str = "", file_bytes: int | None = None) -> str:
         f"{'gray' if ex.channels == 1 else 'RGB'}",
         f"channels   {d.n_channels}  noises {d.n_noises()}"
         + (f" + {d.n_sampled()} sampled" if d.n_sampled() else "")
-        + f"  cosines {d.n_cosines()}",
+        + f"  cosines {d.n_cosines()}"
+        + "".join(f"  {kind} {n}" for kind, n in sorted(d.n_layers().items())),
     ]
     for i, ch in enumerate(d.channels):
         lines.append(f"  channel {i}: {len(ch.noises)} noises, {len(ch.cosines)} cosines, "
@@ -84,13 +85,16 @@ def describe(d, source: str = "", file_bytes: int | None = None) -> str:
             lines.append(f"    sampled noise  w={t.weight:.4g} a={t.bandwidth:.4g} "
                          f"N={t.impulses_per_cell} table {t.side}x{t.side} (half plane, "
                          f"{sum(q > 0 for q in t.levels)} bins used) exponent {t.exponent:g}")
+        for layer in ch.layers:
+            lines.append(f"    {layer.describe()}")
         for w in ch.cosines:
             lines.append(f"    cosine A={w.amplitude:.4g} f=({w.frequency[0]:.4g},"
                          f"{w.frequency[1]:.4g}) phase={w.phase:.3f}")
     lines.append(
         f"memory     {nb['total']} bytes in the evaluator (noises {nb['noises']}, cosines "
         f"{nb['cosines']}, H {nb['histogram']}, colour {nb['color']}"
-        + (f", spectral tables {nb['spectra']})" if nb["spectra"] else ")")
+        + (f", spectral tables {nb['spectra']}" if nb["spectra"] else "")
+        + (f", layers {nb['layers']}" if nb["layers"] else "") + ")"
     )
     if file_bytes is not None:
         compact = len(d.to_json()) + 1
@@ -334,7 +338,8 @@ def cmd_analyze(args: argparse.Namespace) -> int | None:
     result.descriptor.save(out, indent=args.indent)
     d = result.descriptor
     per = ", ".join(f"{len(c.noises)} noises + {len(c.cosines)} cosines"
-                    + ("" if c.spectrum is None else " + 1 sampled noise") for c in d.channels)
+                    + ("" if c.spectrum is None else " + 1 sampled noise")
+                    + "".join(f" + {layer.KIND}" for layer in c.layers) for c in d.channels)
     print(f"wrote {out}: {d.n_channels} channel(s): {per}; {seconds:.2f}s")
     w, h = image_header(args.example)[:2]
     if max(w, h) > WORKING_SIDE:

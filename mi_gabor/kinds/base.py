@@ -14,13 +14,23 @@ channel's sum at given points, in the three ways the texture evaluates:
   noises evaluated (:mod:`mi_gabor.filtering`).
 
 :class:`~mi_gabor.texture.ProceduralTexture` composes the layers of each channel with H
-and the colour transform; it knows nothing of any kind. A new kind is a new module with
-a :class:`Layer` subclass, registered in :data:`mi_gabor.kinds.KINDS`.
+and the colour transform; it knows nothing of any kind.
+
+A new kind is a new module with two classes, registered in :data:`mi_gabor.kinds.KINDS`
+and :data:`mi_gabor.kinds.LAYER_KINDS`:
+
+- its parameters, a frozen dataclass deriving from :class:`LayerParams`: the
+  descriptor's part for the kind (format 4 stores it in a channel's ``layers`` list as a
+  JSON object with a ``kind`` field), with its JSON form, its ranges and its bytes;
+- its :class:`Layer`, which :meth:`LayerParams.layer` builds for a backend.
+
+The kind's closed-form statistics (its power spectrum, ...) and its fit belong with it:
+the model in the kind's module, the fit in ``analysis/``, which calls it.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
@@ -133,3 +143,47 @@ class Layer:
     def describe(self) -> str:
         """A few words for ``to_string`` (e.g. "4 noises")."""
         return self.kind
+
+
+class LayerParams:
+    """Base of a format-4 kind's parameters: a frozen dataclass in the kind's module,
+    one instance per layer of a channel (:attr:`mi_gabor.descriptor.Channel.layers`).
+
+    The descriptor's loader finds the class by :attr:`KIND` and validates with
+    :meth:`from_json` then :meth:`check_limits`; :meth:`to_json` then
+    :meth:`from_json` must give back what ``compact()`` stores (floats rounded to
+    float32 with :func:`mi_gabor.descriptor.float32_json`).
+    """
+
+    #: The kind's name, the ``kind`` field of its JSON object.
+    KIND: ClassVar[str] = ""
+
+    def to_json(self) -> dict[str, Any]:
+        """The JSON object's fields (without ``kind``)."""
+        raise NotImplementedError
+
+    @classmethod
+    def from_json(cls, reader: Any, data: dict[str, Any], where: str) -> LayerParams:
+        """Read the fields (``kind`` removed); ``reader`` is the descriptor's strict
+        reader (its ``obj``, ``number``, ``integer``, ``array``, ``pair`` and ``fail``
+        give the loader's one-sentence errors naming ``where``)."""
+        raise NotImplementedError
+
+    def check_limits(self, source: str, where: str) -> None:
+        """Raise :class:`~mi_gabor.errors.MiGaborError` unless the evaluator can
+        represent the layer (:func:`mi_gabor.descriptor_limits.check_range`)."""
+        raise NotImplementedError
+
+    def nbytes(self) -> int:
+        """Bytes the evaluator keeps for the layer (float32 / uint32 words)."""
+        raise NotImplementedError
+
+    def describe(self) -> str:
+        """One line for ``mi-gabor info``: the kind and its parameters."""
+        return self.KIND
+
+    def layer(self, seed: Callable[[int], int], m: Any, options: EvalOptions) -> Layer:
+        """The layer's evaluator for the Dr.Jit module ``m``; ``seed(i)`` gives the
+        32-bit seed of the layer's ``i``-th noise (``0 <= i <``
+        :data:`mi_gabor.kinds.LAYER_SEEDS`)."""
+        raise NotImplementedError
