@@ -454,6 +454,129 @@ def cmd_demo(args: argparse.Namespace) -> None:
     run_demo(args.out, example=args.example, spp=args.spp)
 
 
+# ----------------------------------------------------------------------------- export, view
+
+
+def _descriptor_argument(arg: str):
+    """A descriptor argument: a file, or the name of a bundled descriptor (``wood``);
+    returns (path, example image or None)."""
+    from pathlib import Path
+
+    from .. import scenes as bundled
+
+    path = Path(arg)
+    if not path.exists() and not path.suffix and len(path.parts) == 1 \
+            and arg in bundled.names("descriptor"):
+        path = bundled.descriptor(arg)
+    return path
+
+
+def _export_options(args: argparse.Namespace, path):
+    from ..export import Options, identifier
+
+    name = args.name or identifier(path.stem)
+    return Options(name=name, domain=args.domain, seed=args.seed, depth_axis=args.depth_axis,
+                   time_scale=args.time_scale)
+
+
+def _example_for(args: argparse.Namespace, path, d):
+    from pathlib import Path
+
+    from ..export.viewer import find_example
+
+    if args.example:
+        example = Path(args.example)
+        if not example.is_file():
+            raise MiGaborError(f"{example}: no such example image.")
+        return example
+    return find_example(path, d)
+
+
+def cmd_export(args: argparse.Namespace) -> None:
+    from pathlib import Path
+
+    from ..descriptor import Descriptor
+    from ..export.files import FORMATS, render_texts, write_texts
+    from ..image_io import check_not_inputs, check_writable
+
+    outputs = {fmt: getattr(args, fmt) for fmt in FORMATS if getattr(args, fmt)}
+    if not outputs:
+        raise MiGaborError("nothing to export: give --glsl, --html, --osl or --blender OUT.")
+    path = _descriptor_argument(args.descriptor)
+    outputs = {fmt: check_writable(p, FORMATS[fmt][0]) for fmt, p in outputs.items()}
+    check_not_inputs({f"the {FORMATS[f][1]}": p for f, p in outputs.items()},
+                     {"the descriptor": path})
+    d = Descriptor.load(path)
+    opts = _export_options(args, path)
+    example = _example_for(args, path, d) if "html" in outputs else None
+    texts = render_texts(d, outputs, opts, str(path), example)
+    for out in write_texts(texts):
+        print(f"wrote {out} ({Path(out).stat().st_size} bytes)")
+    if "html" in outputs and example is None:
+        print(f"(no example image next to {path}: the page says it is absent; --example "
+              "IMAGE embeds one)")
+
+
+def cmd_view(args: argparse.Namespace) -> None:
+    import tempfile
+    import webbrowser
+    from pathlib import Path
+
+    from ..descriptor import Descriptor
+    from ..export.files import render_texts, write_texts
+
+    path = _descriptor_argument(args.descriptor)
+    d = Descriptor.load(path)
+    args.domain = "uv"
+    opts = _export_options(args, path)
+    folder = Path(tempfile.mkdtemp(prefix="mi-gabor-view-"))
+    page = folder / f"{opts.name}.html"
+    write_texts(render_texts(d, {"html": page}, opts, str(path), _example_for(args, path, d)))
+    print(f"wrote {page}")
+    if not args.no_open and not webbrowser.open(page.as_uri()):
+        print("no browser to open it with: open the file above in one")
+
+
+def _add_export_commands(command) -> None:
+    """The ``export`` and ``view`` subcommands (``command(name, help)`` makes a parser)."""
+    s = command("export", "a descriptor as GLSL (WebGL2), a viewer page, OSL or a Blender "
+                          "script, evaluating the same values as the Dr.Jit evaluator")
+    s.add_argument("descriptor", help="descriptor file (.json), or a bundled descriptor's name")
+    s.add_argument("--glsl", metavar="OUT", help="GLSL ES 3.00 functions (.glsl)")
+    s.add_argument("--html", metavar="OUT",
+                   help="a self-contained WebGL2 viewer page (.html)")
+    s.add_argument("--osl", metavar="OUT", help="an OSL shader for Blender Cycles (.osl)")
+    s.add_argument("--blender", metavar="OUT",
+                   help="a script (.py) that builds the material with the OSL Script node "
+                        "when run in Blender")
+    s.add_argument("--name", default=None,
+                   help="prefix of the generated functions (default: from the file name)")
+    s.add_argument("--domain", choices=["uv", "solid", "solid_time"], default="uv",
+                   help="uv: texture coordinates; solid: position; solid_time: position "
+                        "and time (--glsl and --osl)")
+    s.add_argument("--seed", type=_seed, default=None,
+                   help="noise seed, integer in [0, 2^32) (default: the descriptor's)")
+    s.add_argument("--depth-axis", choices=["x", "y"], default="x",
+                   help="solid domains: the image axis whose scale the extra dimensions take")
+    s.add_argument("--time-scale", type=float, default=1.0,
+                   help="solid_time: example widths travelled per unit of time")
+    s.add_argument("--example", default=None, metavar="IMAGE",
+                   help="--html: the example image to show (default: <name>.png next to "
+                        "the descriptor, if there is one)")
+    s.set_defaults(func=cmd_export)
+
+    s = command("view", "write the viewer page to a temporary folder and open it")
+    s.add_argument("descriptor", help="descriptor file (.json), or a bundled descriptor's name")
+    s.add_argument("--name", default=None, help="prefix of the generated functions")
+    s.add_argument("--seed", type=_seed, default=None,
+                   help="noise seed, integer in [0, 2^32) (default: the descriptor's)")
+    s.add_argument("--example", default=None, metavar="IMAGE",
+                   help="the example image to show (default: <name>.png next to the "
+                        "descriptor)")
+    s.add_argument("--no-open", action="store_true", help="only write the page")
+    s.set_defaults(func=cmd_view, depth_axis="x", time_scale=1.0)
+
+
 # ----------------------------------------------------------------------------- parser
 
 #: The analysis's defaults, as shown in ``analyze --help`` (a test checks them against
@@ -673,6 +796,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--spp", type=_positive_int, default=32,
                    help="samples per pixel of the renders")
     s.set_defaults(func=cmd_demo)
+    _add_export_commands(command)
     for name in ("synth", "render", "analyze", "baseline", "metrics"):
         sub.choices[name].add_argument(
             "--memory-budget", default=None, metavar="SIZE",

@@ -1,0 +1,184 @@
+"""What the exported kernels take from the Dr.Jit evaluator: its constants, its hash
+functions and the per-noise values it computes, read from the modules it runs.
+
+Nothing here is retyped: the polynomial coefficients, the LCG, the truncation and the
+sub-cell division are the evaluator's module constants; the two 32-bit mixes are traced
+from :func:`mi_gabor.noise.hash_u32` and ``noise._mix_u32`` themselves (run on a
+recording stand-in for a UInt32 array, :class:`_Word`); the per-noise values (rotation
+cosines, unit-variance factors, sub-cell sides, seeds, filtering constants) are the rows
+that :class:`mi_gabor.texture.ProceduralTexture` computes in Dr.Jit for its filtered path,
+and the prefiltered H tables the arrays it builds. This module is the one place that
+reads names the evaluator keeps private (listed in :data:`PRIVATE_NAMES`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from .. import filtering as _filtering
+from .. import noise as _noise
+from .. import texture as _texture
+from .lang import Language
+
+#: The evaluator's private names this module reads (for whoever renames them).
+PRIVATE_NAMES = ("noise._LCG_MUL", "noise._LCG_ADD", "noise._EXP2_C", "noise._EXP2_NEG_C",
+                 "noise._SIN_C", "noise._mix_u32", "filtering._TRUNC3_C",
+                 "texture._FilteredNoiseAt", "texture._ROW_FIELDS",
+                 "ProceduralTexture._arrays", "ProceduralTexture._prefilter_tables",
+                 "ProceduralTexture._noise_seed")
+
+LCG_MUL = _noise._LCG_MUL
+LCG_ADD = _noise._LCG_ADD
+EXP2_C = _noise._EXP2_C
+EXP2_NEG_C = _noise._EXP2_NEG_C
+SIN_C = _noise._SIN_C
+TRUNC3_C = _filtering._TRUNC3_C
+TRUNCATION = _noise.TRUNCATION
+SUBDIVISION = _noise.SUBDIVISION
+ROW_FIELDS = _texture._ROW_FIELDS
+
+
+class _Word:
+    """A stand-in for a UInt32 array that records the operations applied to it as
+    statements of a :class:`~mi_gabor.export.lang.Language` (``^``, ``>>``, ``*``, ``+``,
+    ``&``, ``|`` with constants or other words)."""
+
+    def __init__(self, lines: list[str], lang: Language, expr: str):
+        self.lines, self.lang, self.expr = lines, lang, expr
+
+    def _new(self, expr: str) -> _Word:
+        name = f"t{len(self.lines)}"
+        self.lines.append(f"{self.lang.uint} {name} = {expr};")
+        return _Word(self.lines, self.lang, name)
+
+    def _operand(self, other: Any) -> str:
+        if isinstance(other, _Word):
+            return other.expr
+        if isinstance(other, int):
+            return self.lang.u(other)
+        raise TypeError(f"cannot trace an operation with {type(other).__name__}")
+
+    def __rshift__(self, n: int) -> _Word:
+        return self._new(self.lang.shr(self.expr, n))
+
+    def __xor__(self, o: Any) -> _Word:
+        return self._new(f"{self.expr} ^ {self._operand(o)}")
+
+    def __and__(self, o: Any) -> _Word:
+        return self._new(f"{self.expr} & {self._operand(o)}")
+
+    def __or__(self, o: Any) -> _Word:
+        return self._new(f"{self.expr} | {self._operand(o)}")
+
+    def __mul__(self, o: Any) -> _Word:
+        return self._new(f"{self.expr} * {self._operand(o)}")
+
+    def __add__(self, o: Any) -> _Word:
+        return self._new(f"{self.expr} + {self._operand(o)}")
+
+    __rxor__, __rand__, __ror__, __rmul__, __radd__ = __xor__, __and__, __or__, __mul__, __add__
+
+
+def traced_function(lang: Language, name: str, fn: Callable[[Any], Any]) -> str:
+    """A shader function ``uint name(uint x)`` with the body of the evaluator's ``fn``
+    (a function of one UInt32 array written with Python operators), traced."""
+    lines: list[str] = []
+    out = fn(_Word(lines, lang, "x"))
+    body = "\n".join(f"    {line}" for line in lines)
+    return f"{lang.uint} {name}({lang.uint} x) {{\n{body}\n    return {out.expr};\n}}\n"
+
+
+def hash_functions(lang: Language) -> str:
+    """``mg_hash`` (:func:`mi_gabor.noise.hash_u32`) and ``mg_mix`` (the per-sub-cell
+    seed, ``noise._mix_u32``), and ``mg_lcg``, the impulse generator's step."""
+    lcg = (f"{lang.uint} mg_lcg({lang.uint} x) {{\n    return x * {lang.u(LCG_MUL)} + "
+           f"{lang.u(LCG_ADD)};\n}}\n")
+    return (traced_function(lang, "mg_hash", _noise.hash_u32)
+            + traced_function(lang, "mg_mix", _noise._mix_u32) + lcg)
+
+
+# ----------------------------------------------------------------------------- values
+
+
+@dataclass(frozen=True)
+class NoiseValues:
+    """One Gabor noise of a channel as the evaluator computes it (float32 values).
+
+    ``row`` holds :data:`ROW_FIELDS` (``cos_a``, ``sin_a``, ``scale_x``, ``scale_y``,
+    ``weight``, ``weight_norm`` (the weight times the unit-variance factor), ``seed``
+    (an int), ``side``, ``inv_side`` (the sub-cell side and its reciprocal), ``c0``,
+    ``trunc_r2``, ``bandwidth``, ``carrier_x``, ``carrier_y``, ``e_f``, ``overlap``) for
+    points of ``dim`` coordinates.
+    """
+
+    index: int
+    gaussian: bool
+    impulses_per_cell: int
+    row: dict[str, Any]
+
+
+def texture_of(descriptor: Any, seed: int | None = None,
+               depth_axis: str = "x") -> _texture.ProceduralTexture:
+    """The evaluator's texture object of a descriptor (seed and depth axis as the plugin's)."""
+    return _texture.ProceduralTexture(descriptor, seed=seed, depth_axis=depth_axis)
+
+
+def noise_values(tex: _texture.ProceduralTexture, channel: int, dim: int) -> list[NoiseValues]:
+    """The Gabor noises of one channel for points of ``dim`` coordinates: the rows of
+    the evaluator's filtered path (the same Dr.Jit expressions as its point path)."""
+    import drjit as dr
+    import drjit.llvm.ad as m
+
+    arr = tex._arrays(dr.JitBackend.LLVM)[channel]
+    if not arr.n_noises:
+        return []
+    with dr.suspend_grad():
+        cols = _texture._FilteredNoiseAt.table_columns(arr, m.Float, tex.depth_axis, dim)
+        dr.eval(cols)
+    table = np.stack([np.asarray(c, dtype=np.float32) for c in cols], axis=1)
+    out = []
+    for k in range(arr.n_noises):
+        row = {name: float(v) for name, v in zip(ROW_FIELDS, table[k])}
+        row["seed"] = int(table[k : k + 1, ROW_FIELDS.index("seed")].view(np.uint32)[0])
+        out.append(NoiseValues(k, bool(arr.zero_frequency[k]), int(arr.counts[k]), row))
+    return out
+
+
+def table_seed(tex: _texture.ProceduralTexture, channel: int) -> int:
+    """The seed of a channel's sampled-frequency noise (the last noise slot)."""
+    return tex._noise_seed(channel, 4095)
+
+
+@dataclass(frozen=True)
+class PrefilterTable:
+    """A channel's prefiltered H, as the evaluator packs it
+    (:func:`mi_gabor.filtering.pack_corners` of ``E[H]`` and ``E[H^2]``): per bilinear cell
+    of ``PREFILTER_STDS - 1`` rows by ``HISTOGRAM_BINS - 1`` columns, 8 floats; and
+    ``(lo, v_scale, s_scale)`` of :func:`mi_gabor.filtering.table_lookup`."""
+
+    packed: np.ndarray  # float32, (rows - 1) * (bins - 1) * 8
+    lo: float
+    v_scale: float
+    s_scale: float
+
+
+def prefilter_tables(tex: _texture.ProceduralTexture) -> list[PrefilterTable]:
+    """Every channel's :class:`PrefilterTable`, read from the evaluator's arrays."""
+    import drjit as dr
+
+    out = []
+    for packed, affine in tex._prefilter_tables(dr.JitBackend.LLVM):
+        lo, v_scale, s_scale = (float(v) for v in np.asarray(affine, dtype=np.float32))
+        out.append(PrefilterTable(np.asarray(packed, dtype=np.float32), lo, v_scale, s_scale))
+    return out
+
+
+def srgb_table() -> np.ndarray:
+    """The prefiltered sRGB decoding's correction table, packed as the evaluator's."""
+    import drjit as dr
+
+    return np.asarray(_filtering.srgb_table(dr.JitBackend.LLVM), dtype=np.float32)

@@ -1,0 +1,125 @@
+"""The registry of noise kinds the exporter knows, and the context their pieces share.
+
+A kind is the part of a channel that one module of the evaluator computes (today: the
+channel's Gabor noises, its cosine waves, its sampled-frequency table). Each kind's
+module here (:mod:`.gabor`, :mod:`.cosines`) registers a :class:`Kind`: the
+:class:`~mi_gabor.descriptor.Channel` field it reads and, per language, a function that
+writes its contribution to the channel's sum, point-sampled and filtered. A new kind adds
+one such module (and one line in :mod:`mi_gabor.export`'s imports); a channel field that
+no registered kind reads, or a kind with no piece for the language asked, is refused by
+:func:`check_supported` with one sentence naming the kind.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field, fields
+from typing import Any
+
+from ..descriptor import Channel, Descriptor
+from ..errors import MiGaborError
+from .lang import Language
+
+#: Channel fields that are not a noise kind.
+_NOT_KINDS = ("histogram",)
+
+
+@dataclass
+class Context:
+    """What the pieces of one exported file share.
+
+    Attributes
+    ----------
+    lang : Language
+    prefix : str
+        Prefix of every generated function name.
+    descriptor : Descriptor
+    tex : mi_gabor.texture.ProceduralTexture
+        The evaluator's texture (seed and depth axis of the export): its per-noise
+        values are what the kernels bake in.
+    dim : int
+        Coordinates of the points: 2 (uv), 3 (solid), 4 (solid_time).
+    helpers : dict
+        Shared functions by key, in the order first asked (each written once).
+    """
+
+    lang: Language
+    prefix: str
+    descriptor: Descriptor
+    tex: Any
+    dim: int
+    helpers: dict[str, str] = field(default_factory=dict)
+
+    def helper(self, key: str, make: Callable[[], str]) -> None:
+        """Add the function ``make()`` under ``key`` unless it is already there."""
+        if key not in self.helpers:
+            self.helpers[key] = make()
+
+
+#: ``piece(ctx, channel_index) -> statements``: point-sampled pieces update the float
+#: ``v`` from the point ``x0 .. x{dim-1}``; filtered ones (2D) update ``v`` and the
+#: removed variance ``rv`` from ``x0, x1`` and the footprint axes ``a00, a01`` (first
+#: axis) and ``a10, a11`` (second), example pixels.
+Piece = Callable[[Context, int], str]
+
+
+@dataclass(frozen=True)
+class Kind:
+    """One noise kind: the channel field it reads and its pieces per language."""
+
+    name: str
+    field: str
+    describe: str
+    point: dict[str, Piece]
+    filtered: dict[str, Piece]
+    present: Callable[[Channel], bool]
+    #: Why a language is missing, per language (said in the refusal).
+    missing: dict[str, str] = field(default_factory=dict)
+
+
+#: Kinds by name, in the order the evaluator adds them to a channel's sum.
+KINDS: dict[str, Kind] = {}
+
+
+def register(kind: Kind) -> Kind:
+    KINDS[kind.name] = kind
+    return kind
+
+
+def _field_kind(name: str) -> Kind | None:
+    return next((k for k in KINDS.values() if k.field == name), None)
+
+
+def check_supported(d: Descriptor, lang: Language, filtered: bool, source: str) -> None:
+    """Refuse, in one sentence naming the kind, a descriptor with a noise kind that has
+    no piece in ``lang`` (or no filtered one, if ``filtered``), or that the exporter does
+    not know at all."""
+    for ci, ch in enumerate(d.channels):
+        for f in fields(ch):
+            if f.name in _NOT_KINDS:
+                continue
+            value = getattr(ch, f.name)
+            if value is None or (isinstance(value, (tuple, list)) and not value):
+                continue
+            kind = _field_kind(f.name)
+            if kind is None:
+                raise MiGaborError(f"{source}: channel {ci} has noise kind '{f.name}', which "
+                                   "the exporter does not know (no shader piece for it).")
+            table = kind.filtered if filtered else kind.point
+            if lang.name not in table:
+                why = kind.missing.get(lang.name, "no piece for it yet")
+                raise MiGaborError(
+                    f"{source}: channel {ci} has noise kind '{kind.name}' ({kind.describe}), "
+                    f"which has no {'filtered ' if filtered else ''}{lang.name.upper()} "
+                    f"export ({why}).")
+
+
+def pieces(ctx: Context, ci: int, filtered: bool) -> list[str]:
+    """The statements of every kind present in channel ``ci``, in the evaluator's order."""
+    ch = ctx.descriptor.channels[ci]
+    out = []
+    for kind in KINDS.values():
+        if kind.present(ch):
+            table = kind.filtered if filtered else kind.point
+            out.append(table[ctx.lang.name](ctx, ci))
+    return out
