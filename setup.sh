@@ -2,8 +2,11 @@
 # Set up mi-gabor on Debian 12 (or similar) and run the demo on a bundled example.
 #   ./setup.sh            install, then write pictures to out/demo/
 #   ./setup.sh --no-demo  install only
-#   ./setup.sh --no-demo --with-browser   also Debian's chromium, for the test that opens
-#                         figure 3's report.html in a headless browser (what .ci/run uses)
+#   ./setup.sh --no-demo --with-browser   also Debian's chromium, for the tests that open
+#                         pages in a headless browser (report.html, the exported WebGL2)
+#   ./setup.sh --no-demo --with-blender   also Blender as a Python module (bpy, from PyPI)
+#                         in its own .venv-blender (bpy pins its own numpy), for the test
+#                         that renders the exported OSL in Cycles (.ci/run uses both)
 # Installs, with apt when missing: libllvm19 (Dr.Jit's LLVM backend needs LLVM >= 16;
 # Debian 12's default 14/15 do not work) and python3-venv. Python packages go into .venv/.
 set -euo pipefail
@@ -11,11 +14,16 @@ cd "$(dirname "$0")"
 
 DEMO=1
 BROWSER=0
+BLENDER=0
+#: Blender as a module: 5.0.x is built for Python 3.11 (the machine's), with numpy < 2.
+BPY_VERSION="${BPY_VERSION:-5.0.1}"
 for arg in "$@"; do
     case "$arg" in
         --no-demo) DEMO=0 ;;
         --with-browser) BROWSER=1 ;;
-        *) echo "setup: unknown option $arg (use --no-demo, --with-browser)" >&2; exit 2 ;;
+        --with-blender) BLENDER=1 ;;
+        *) echo "setup: unknown option $arg (use --no-demo, --with-browser, --with-blender)" >&2
+           exit 2 ;;
     esac
 done
 
@@ -48,6 +56,16 @@ fi
 .venv/bin/python -m pip install -q --upgrade pip
 .venv/bin/python -m pip install -q -e '.[test]'
 echo "setup: installed into .venv ($(.venv/bin/python -c 'import mitsuba, drjit; print("mitsuba", mitsuba.__version__, "drjit", drjit.__version__)'))"
+
+if [ "$BLENDER" = 1 ]; then
+    [ -x .venv-blender/bin/python ] || "$PYTHON" -m venv .venv-blender
+    if ! .venv-blender/bin/python -c "import bpy, sys; sys.exit(bpy.app.version_string != '$BPY_VERSION')" 2>/dev/null; then
+        echo "setup: installing bpy $BPY_VERSION into .venv-blender (Blender as a module, ~370 MB)"
+        .venv-blender/bin/python -m pip install -q --upgrade pip
+        .venv-blender/bin/python -m pip install -q "bpy==$BPY_VERSION"
+    fi
+    echo "setup: .venv-blender has bpy $(.venv-blender/bin/python -c 'import bpy; print(bpy.app.version_string)' 2>/dev/null)"
+fi
 
 if [ "$DEMO" = 1 ]; then
     .venv/bin/mi-gabor demo --out out/demo

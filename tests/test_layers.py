@@ -18,6 +18,7 @@ PACKAGES = {
     "analysis": ("mi_gabor.analysis", 1),
     "comparisons": ("mi_gabor.comparisons", 2),
     "mi_gabor/app": ("mi_gabor.app", 3),
+    "mi_gabor/export": ("mi_gabor.export", 0),
     "scenes": ("mi_gabor.scenes", 0),
 }
 
@@ -127,5 +128,6 @@ def test_no_import_cycles():
 
 def test_the_layer_map_covers_every_source_folder():
     folders = {p.parent.relative_to(REPO).as_posix() for p in REPO.glob("**/*.py")
-               if ".venv" not in p.parts and "tests" not in p.parts and "build" not in p.parts}
+               if not any(part.startswith(".venv") for part in p.parts)
+               and "tests" not in p.parts and "build" not in p.parts}
     assert folders <= set(PACKAGES), folders - set(PACKAGES)

@@ -29,7 +29,7 @@ def installed(tmp_path_factory):
     # between builds in the repository, and the wheel would ship them.
     source = root / "source"
     shutil.copytree(REPO, source, ignore=shutil.ignore_patterns(
-        ".git", ".venv", "build", "out", "*.egg-info", "__pycache__", ".*_cache"))
+        ".git", ".venv", ".venv-*", "build", "out", "*.egg-info", "__pycache__", ".*_cache"))
     dist = root / "dist"
     subprocess.run(
         [sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q",
@@ -59,7 +59,8 @@ def test_wheel_has_one_top_level_name_and_the_data(installed):
     assert top == {"mi_gabor"}
     for needed in ("mi_gabor/scenes/plane.xml", "mi_gabor/scenes/examples/wood.png",
                    "mi_gabor/scenes/descriptors/wood.json", "mi_gabor/scenes/examples/README.md",
-                   "mi_gabor/analysis/pipeline.py", "mi_gabor/comparisons/figure3.py"):
+                   "mi_gabor/analysis/pipeline.py", "mi_gabor/comparisons/figure3.py",
+                   "mi_gabor/export/gabor.py"):
         assert needed in names
 
 

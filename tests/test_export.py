@@ -1,0 +1,167 @@
+"""The exporter without a browser or Blender: the languages' 32-bit arithmetic, the
+registry's refusals, and the commands (one sentence, non-zero exit, no file on error).
+The values themselves are checked in Chromium (test_export_webgl.py) and in Blender
+(test_export_blender.py)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pytest
+
+from mi_gabor import export
+from mi_gabor import scenes as bundled
+from mi_gabor.app.cli import main
+from mi_gabor.descriptor import Channel, Descriptor
+from mi_gabor.errors import MiGaborError
+from mi_gabor.export.lang import LANGUAGES
+from mi_gabor.spectral_table import SpectralTable, half_plane_shape
+
+from .helpers import rgb_descriptor
+
+OSL = LANGUAGES["osl"]
+
+
+def _osl_eval(expr: str, x: np.ndarray) -> np.ndarray:
+    """Evaluate an OSL integer expression of ``x`` with OSL's semantics: int32, ``>>``
+    arithmetic (numpy's on int32), two's complement wrap-around."""
+    with np.errstate(over="ignore"):
+        return eval(expr, {"x": x.astype(np.int32), "np": np})
+
+
+def test_osl_words_behave_as_unsigned_32_bit_words():
+    rng = np.random.default_rng(1)
+    x = rng.integers(0, 2**32, 10000, dtype=np.uint64).astype(np.uint32)
+    for n in (1, 8, 9, 15, 16, 31):
+        got = _osl_eval(OSL.shr("x", n), x).view(np.uint32)
+        assert np.array_equal(got, x >> np.uint32(n)), n
+    for c in (0x7FEB352D, 0x846CA68B, 0x80000000, 0xFFFFFFFF, 1664525):
+        lit = int(eval(OSL.u(c)))
+        assert -(2**31) <= lit < 2**31 and lit & 0xFFFFFFFF == c
+        prod = (x.astype(np.int32) * np.int32(lit)).view(np.uint32)
+        assert np.array_equal(prod, x * np.uint32(c))
+    signs = np.asarray(eval(OSL.sign_set("x"), {"x": x.astype(np.int32)}))
+    assert np.array_equal(signs, (x & 0x80000000) != 0)
+
+
+def test_hash_constants_are_traced_from_the_evaluator():
+    from mi_gabor import noise
+
+    text = export.glsl(rgb_descriptor(), export.Options(name="t"))
+    body = text[text.index("uint mg_hash"):text.index("uint mg_mix")]
+    # The multipliers in the text are those hash_u32_int computes with.
+    lits = [int(m, 16) for m in __import__("re").findall(r"0x([0-9A-F]{8})u", body)]
+    x = 0x12345678
+    h = x ^ (x >> 16)
+    h = (h * lits[0]) & 0xFFFFFFFF
+    h ^= h >> 15
+    h = (h * lits[1]) & 0xFFFFFFFF
+    assert h ^ (h >> 16) == noise.hash_u32_int(x)
+
+
+@pytest.mark.parametrize("domain", ["uv", "solid", "solid_time"])
+def test_every_domain_exports_to_both_languages(domain):
+    d = rgb_descriptor()
+    opts = export.Options(name="tex", domain=domain)
+    g = export.glsl(d, opts)
+    o = export.osl(d, opts)
+    dim = {"uv": 2, "solid": 3, "solid_time": 4}[domain]
+    assert f"float mg_gabor{dim}_n8c(" in g and f"float mg_gabor{dim}_n8c(" in o
+    assert ("tex_filtered_encoded" in g) == (domain == "uv")
+    assert "shader tex(" in o and "uint" not in o and "0x" not in o
+
+
+def _sampled(d: Descriptor) -> Descriptor:
+    p = np.ones(half_plane_shape(8))
+    t = SpectralTable.from_probabilities(p, 0.2, 0.1, 4)
+    ch = d.channels[0]
+    return d.replace(channels=(Channel(ch.noises, ch.cosines, ch.histogram, t),
+                               *d.channels[1:]))
+
+
+@dataclass(frozen=True)
+class _ChannelWithPhasor(Channel):
+    phasor: tuple = ()
+
+
+def test_a_kind_without_a_piece_is_refused_by_name():
+    d = _sampled(rgb_descriptor())
+    for make in (export.glsl, export.osl):
+        with pytest.raises(MiGaborError, match=r"channel 0 has noise kind 'sampled'"):
+            make(d, export.Options(), "x.json")
+    plain = rgb_descriptor()
+    ch = plain.channels[1]
+    odd = plain.replace(channels=(plain.channels[0], _ChannelWithPhasor(
+        ch.noises, ch.cosines, ch.histogram, None, ("one",)), plain.channels[2]))
+    with pytest.raises(MiGaborError, match=r"channel 1 has noise kind 'phasor', which the "
+                                           r"exporter does not know"):
+        export.glsl(odd, export.Options(), "x.json")
+
+
+def test_export_writes_each_file_and_the_page_embeds_the_bundled_example(tmp_path, capsys):
+    outs = {ext: tmp_path / f"w.{ext}" for ext in ("glsl", "html", "osl", "py")}
+    assert main(["export", "wood", "--glsl", str(outs["glsl"]), "--html", str(outs["html"]),
+                 "--osl", str(outs["osl"]), "--blender", str(outs["py"])]) == 0
+    for p in outs.values():
+        assert p.stat().st_size > 1000
+    page = outs["html"].read_text()
+    assert "data:image/png;base64," in page and "<script src" not in page
+    assert "http://" not in page and "https://" not in page
+    script = outs["py"].read_text()
+    compile(script, "w.py", "exec")
+    assert "OSL_SOURCE" in script and "shader wood(" in outs["osl"].read_text()
+
+
+def test_the_page_says_when_the_example_is_absent(tmp_path):
+    desc = tmp_path / "mine.json"
+    rgb_descriptor().save(desc)
+    out = tmp_path / "mine.html"
+    assert main(["export", str(desc), "--html", str(out)]) == 0
+    assert "is absent" in out.read_text()
+
+
+@pytest.mark.parametrize(("args", "words"), [
+    (["export", "{tmp}/none.json", "--glsl", "{tmp}/o.glsl"], ["none.json", "no such"]),
+    (["export", "{sampled}", "--glsl", "{tmp}/o.glsl"], ["noise kind 'sampled'"]),
+    (["export", "{sampled}", "--osl", "{tmp}/o.osl", "--html", "{tmp}/o.html"],
+     ["noise kind 'sampled'"]),
+    (["export", "{desc}", "--glsl", "{tmp}/nodir/o.glsl"], ["nodir", "does not exist"]),
+    (["export", "{desc}", "--osl", "{tmp}/o.txt"], ["o.txt", ".osl"]),
+    (["export", "{desc}", "--glsl", "/proc/o.glsl"], ["/proc/o.glsl", "write"]),
+    (["export", "{desc}"], ["nothing to export"]),
+    (["export", "{desc}", "--glsl", "{tmp}/o.glsl", "--name", "1bad"], ["identifier"]),
+    (["export", "{desc}", "--html", "{tmp}/o.html", "--domain", "solid"], ["--html", "uv"]),
+])
+def test_export_errors_are_one_sentence_and_write_nothing(tmp_path, capsys, args, words):
+    desc = tmp_path / "d.json"
+    rgb_descriptor().save(desc)
+    sampled = tmp_path / "s.json"
+    _sampled(rgb_descriptor()).save(sampled)
+    argv = [a.format(tmp=tmp_path, desc=desc, sampled=sampled) for a in args]
+    before = set(tmp_path.iterdir())
+    assert main(argv) == 1
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and err.startswith("mi-gabor export: error:"), err
+    for w in words:
+        assert w in err, (w, err)
+    assert set(tmp_path.iterdir()) == before
+
+
+def test_view_writes_the_page_without_opening_it(capsys):
+    assert main(["view", "wood", "--no-open"]) == 0
+    out = capsys.readouterr().out
+    path = out.split("wrote ", 1)[1].split()[0]
+    from pathlib import Path
+
+    page = Path(path)
+    assert page.is_file() and "WebGL2" in page.read_text()
+    page.unlink()
+    page.parent.rmdir()
+
+
+def test_every_bundled_descriptor_exports():
+    for name in bundled.names("descriptor"):
+        d = Descriptor.load(bundled.descriptor(name))
+        text = export.glsl(d, export.Options(name="t"))
+        assert "vec3 t(vec2 uv)" in text and "vec3 t_filtered_encoded(" in text
