@@ -84,16 +84,16 @@ def picture(script: str, out: str, size: int) -> None:
     g = _load(script)
     g["enable_osl"](scene)
     mat = g["build_material"]()
-    bpy.ops.mesh.primitive_plane_add(size=40.0)
+    bpy.ops.mesh.primitive_plane_add(size=200.0)
     plane = bpy.context.active_object
     plane.data.materials.append(mat)
-    for loop in plane.data.uv_layers.active.data:  # 8 examples across the plane
-        loop.uv = (loop.uv[0] * 8.0, loop.uv[1] * 8.0)
+    for loop in plane.data.uv_layers.active.data:  # one example per 2 units
+        loop.uv = (loop.uv[0] * 100.0, loop.uv[1] * 100.0)
     cam_data = bpy.data.cameras.new("camera")
     cam_data.lens = 35.0
     cam = bpy.data.objects.new("camera", cam_data)
-    cam.location = (0.0, -9.0, 2.2)
-    cam.rotation_euler = (math.radians(74.0), 0.0, 0.0)
+    cam.location = (0.0, -12.0, 1.6)
+    cam.rotation_euler = (math.radians(80.0), 0.0, math.radians(-20.0))
     scene.collection.objects.link(cam)
     scene.camera = cam
     sun_data = bpy.data.lights.new("sun", "SUN")

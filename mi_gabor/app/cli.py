@@ -364,6 +364,11 @@ def cmd_bench(args: argparse.Namespace) -> None:
 
         run_bench_memory(args.photo_size, args.synth_size, as_json=args.json)
         return
+    if getattr(args, "export", False):
+        from .bench_export import run_bench_export
+
+        run_bench_export(as_json=args.json)
+        return
     if args.plugin:
         from .bench_plugin import run_plugin_bench
 
@@ -537,8 +542,9 @@ def cmd_view(args: argparse.Namespace) -> None:
         print("no browser to open it with: open the file above in one")
 
 
-def _add_export_commands(command) -> None:
-    """The ``export`` and ``view`` subcommands (``command(name, help)`` makes a parser)."""
+def _add_export_commands(command, bench: argparse.ArgumentParser) -> None:
+    """The ``export`` and ``view`` subcommands (``command(name, help)`` makes a parser),
+    and ``bench --export``."""
     s = command("export", "a descriptor as GLSL (WebGL2), a viewer page, OSL or a Blender "
                           "script, evaluating the same values as the Dr.Jit evaluator")
     s.add_argument("descriptor", help="descriptor file (.json), or a bundled descriptor's name")
@@ -575,6 +581,10 @@ def _add_export_commands(command) -> None:
                         "descriptor)")
     s.add_argument("--no-open", action="store_true", help="only write the page")
     s.set_defaults(func=cmd_view, depth_axis="x", time_scale=1.0)
+
+    bench.add_argument("--export", action="store_true",
+                       help="the exported GLSL in headless Chromium (SwiftShader, CPU) against "
+                            "the Dr.Jit LLVM evaluator, 512^2 frames, point and filtered")
 
 
 # ----------------------------------------------------------------------------- parser
@@ -796,7 +806,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--spp", type=_positive_int, default=32,
                    help="samples per pixel of the renders")
     s.set_defaults(func=cmd_demo)
-    _add_export_commands(command)
+    _add_export_commands(command, sub.choices["bench"])
     for name in ("synth", "render", "analyze", "baseline", "metrics"):
         sub.choices[name].add_argument(
             "--memory-budget", default=None, metavar="SIZE",
