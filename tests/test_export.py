@@ -132,6 +132,8 @@ def test_the_page_says_when_the_example_is_absent(tmp_path):
     (["export", "{desc}"], ["nothing to export"]),
     (["export", "{desc}", "--glsl", "{tmp}/o.glsl", "--name", "1bad"], ["identifier"]),
     (["export", "{desc}", "--html", "{tmp}/o.html", "--domain", "solid"], ["--html", "uv"]),
+    (["export", "{desc}", "--osl", "{tmp}/o.osl", "--domain", "solid_time", "--time-scale",
+      "inf"], ["time_scale", "finite"]),
 ])
 def test_export_errors_are_one_sentence_and_write_nothing(tmp_path, capsys, args, words):
     desc = tmp_path / "d.json"

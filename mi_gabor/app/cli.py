@@ -463,8 +463,7 @@ def cmd_demo(args: argparse.Namespace) -> None:
 
 
 def _descriptor_argument(arg: str):
-    """A descriptor argument: a file, or the name of a bundled descriptor (``wood``);
-    returns (path, example image or None)."""
+    """A descriptor argument: a file, or the name of a bundled descriptor (``wood``)."""
     from pathlib import Path
 
     from .. import scenes as bundled

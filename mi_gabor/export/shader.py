@@ -4,6 +4,7 @@
 
 from __future__ import annotations
 
+import math
 import re
 from dataclasses import dataclass
 
@@ -55,6 +56,8 @@ def identifier(text: str) -> str:
 def _context(d: Descriptor, lang: Language, opts: Options, source: str) -> Context:
     if opts.domain not in DOMAINS:
         raise MiGaborError(f"domain must be one of {', '.join(DOMAINS)}, got {opts.domain!r}.")
+    if not (math.isfinite(opts.time_scale) and abs(opts.time_scale) < 1e30):
+        raise MiGaborError(f"time_scale must be a finite number, got {opts.time_scale!r}.")
     if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", opts.name) or opts.name.startswith("gl_"):
         raise MiGaborError(f"the function name must be an identifier, got {opts.name!r}.")
     tex = ev.texture_of(d, opts.seed, opts.depth_axis)
