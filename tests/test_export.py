@@ -93,7 +93,7 @@ def test_a_kind_without_a_piece_is_refused_by_name():
     plain = rgb_descriptor()
     ch = plain.channels[1]
     odd = plain.replace(channels=(plain.channels[0], _ChannelWithPhasor(
-        ch.noises, ch.cosines, ch.histogram, None, ("one",)), plain.channels[2]))
+        ch.noises, ch.cosines, ch.histogram, phasor=("one",)), plain.channels[2]))
     with pytest.raises(MiGaborError, match=r"channel 1 has noise kind 'phasor', which the "
                                            r"exporter does not know"):
         export.glsl(odd, export.Options(), "x.json")

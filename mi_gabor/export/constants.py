@@ -6,8 +6,9 @@ sub-cell division are the evaluator's module constants; the two 32-bit mixes are
 from :func:`mi_gabor.noise.hash_u32` and ``noise._mix_u32`` themselves (run on a
 recording stand-in for a UInt32 array, :class:`_Word`); the per-noise values (rotation
 cosines, unit-variance factors, sub-cell sides, seeds, filtering constants) are the rows
-that :class:`mi_gabor.texture.ProceduralTexture` computes in Dr.Jit for its filtered path,
-and the prefiltered H tables the arrays it builds. This module is the one place that
+that the evaluator's Gabor layer (:class:`mi_gabor.kinds.gabor.GaborLayer`) computes in
+Dr.Jit for its filtered path, and the prefiltered H tables the arrays that
+:class:`mi_gabor.texture.ProceduralTexture` builds. This module is the one place that
 reads names the evaluator keeps private (listed in :data:`PRIVATE_NAMES`).
 """
 
@@ -22,14 +23,13 @@ import numpy as np
 from .. import filtering as _filtering
 from .. import noise as _noise
 from .. import texture as _texture
+from ..kinds import gabor as _gabor
 from .lang import Language
 
 #: The evaluator's private names this module reads (for whoever renames them).
 PRIVATE_NAMES = ("noise._LCG_MUL", "noise._LCG_ADD", "noise._EXP2_C", "noise._EXP2_NEG_C",
                  "noise._SIN_C", "noise._mix_u32", "filtering._TRUNC3_C",
-                 "texture._FilteredNoiseAt", "texture._ROW_FIELDS",
-                 "ProceduralTexture._arrays", "ProceduralTexture._prefilter_tables",
-                 "ProceduralTexture._noise_seed")
+                 "kinds.gabor._FilteredNoiseAt", "ProceduralTexture._prefilter_tables")
 
 LCG_MUL = _noise._LCG_MUL
 LCG_ADD = _noise._LCG_ADD
@@ -39,7 +39,7 @@ SIN_C = _noise._SIN_C
 TRUNC3_C = _filtering._TRUNC3_C
 TRUNCATION = _noise.TRUNCATION
 SUBDIVISION = _noise.SUBDIVISION
-ROW_FIELDS = _texture._ROW_FIELDS
+ROW_FIELDS = _gabor.ROW_FIELDS
 
 
 class _Word:
@@ -133,24 +133,19 @@ def noise_values(tex: _texture.ProceduralTexture, channel: int, dim: int) -> lis
     import drjit as dr
     import drjit.llvm.ad as m
 
-    arr = tex._arrays(dr.JitBackend.LLVM)[channel]
-    if not arr.n_noises:
+    layer = tex.parameter_arrays(dr.JitBackend.LLVM)[channel]
+    if not layer.n_noises:
         return []
     with dr.suspend_grad():
-        cols = _texture._FilteredNoiseAt.table_columns(arr, m.Float, tex.depth_axis, dim)
+        cols = _gabor._FilteredNoiseAt.table_columns(layer, m.Float, tex.depth_axis, dim)
         dr.eval(cols)
     table = np.stack([np.asarray(c, dtype=np.float32) for c in cols], axis=1)
     out = []
-    for k in range(arr.n_noises):
+    for k in range(layer.n_noises):
         row = {name: float(v) for name, v in zip(ROW_FIELDS, table[k])}
         row["seed"] = int(table[k : k + 1, ROW_FIELDS.index("seed")].view(np.uint32)[0])
-        out.append(NoiseValues(k, bool(arr.zero_frequency[k]), int(arr.counts[k]), row))
+        out.append(NoiseValues(k, bool(layer.zero_frequency[k]), int(layer.counts[k]), row))
     return out
-
-
-def table_seed(tex: _texture.ProceduralTexture, channel: int) -> int:
-    """The seed of a channel's sampled-frequency noise (the last noise slot)."""
-    return tex._noise_seed(channel, 4095)
 
 
 @dataclass(frozen=True)

@@ -22,6 +22,10 @@ from .lang import Language
 
 #: Channel fields that are not a noise kind.
 _NOT_KINDS = ("histogram",)
+#: The channel field of format 4's layers of further kinds: each item names its kind
+#: (``LayerParams.KIND``), and a registered :class:`Kind` for it reads ``field`` = that
+#: name.
+_LAYERS = "layers"
 
 
 @dataclass
@@ -101,17 +105,25 @@ def check_supported(d: Descriptor, lang: Language, filtered: bool, source: str) 
             value = getattr(ch, f.name)
             if value is None or (isinstance(value, (tuple, list)) and not value):
                 continue
-            kind = _field_kind(f.name)
-            if kind is None:
-                raise MiGaborError(f"{source}: channel {ci} has noise kind '{f.name}', which "
-                                   "the exporter does not know (no shader piece for it).")
-            table = kind.filtered if filtered else kind.point
-            if lang.name not in table:
-                why = kind.missing.get(lang.name, "no piece for it yet")
-                raise MiGaborError(
-                    f"{source}: channel {ci} has noise kind '{kind.name}' ({kind.describe}), "
-                    f"which has no {'filtered ' if filtered else ''}{lang.name.upper()} "
-                    f"export ({why}).")
+            names = ([getattr(v, "KIND", type(v).__name__) for v in value]
+                     if f.name == _LAYERS else [f.name])
+            for name in names:
+                _check_kind(name, ci, lang, filtered, source)
+
+
+def _check_kind(field_name: str, ci: int, lang: Language, filtered: bool, source: str) -> None:
+    """Refuse channel ``ci``'s kind read from ``field_name`` (a Channel field, or a
+    format-4 layer's kind name) unless a registered kind has a piece for ``lang``."""
+    kind = _field_kind(field_name)
+    if kind is None:
+        raise MiGaborError(f"{source}: channel {ci} has noise kind '{field_name}', which the "
+                           "exporter does not know (no shader piece for it).")
+    table = kind.filtered if filtered else kind.point
+    if lang.name not in table:
+        why = kind.missing.get(lang.name, "no piece for it yet")
+        raise MiGaborError(
+            f"{source}: channel {ci} has noise kind '{kind.name}' ({kind.describe}), which "
+            f"has no {'filtered ' if filtered else ''}{lang.name.upper()} export ({why}).")
 
 
 def pieces(ctx: Context, ci: int, filtered: bool) -> list[str]:
