@@ -167,3 +167,20 @@ def test_every_bundled_descriptor_exports():
         d = Descriptor.load(bundled.descriptor(name))
         text = export.glsl(d, export.Options(name="t"))
         assert "vec3 t(vec2 uv)" in text and "vec3 t_filtered_encoded(" in text
+
+
+class _PhasorParams:
+    """Stands for a format-4 layer of a kind the exporter has no piece for."""
+
+    KIND = "phasor"
+
+
+def test_a_format_4_layer_is_refused_by_its_kind_name(tmp_path):
+    d = rgb_descriptor()
+    ch = d.channels[2]
+    odd = d.replace(channels=(*d.channels[:2], Channel(ch.noises, ch.cosines, ch.histogram,
+                                                       layers=(_PhasorParams(),))))
+    for make in (export.glsl, export.osl):
+        with pytest.raises(MiGaborError, match=r"^x\.json: channel 2 has noise kind 'phasor', "
+                                               r"which the exporter does not know"):
+            make(odd, export.Options(), "x.json")
