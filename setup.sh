@@ -58,6 +58,16 @@ fi
 echo "setup: installed into .venv ($(.venv/bin/python -c 'import mitsuba, drjit; print("mitsuba", mitsuba.__version__, "drjit", drjit.__version__)'))"
 
 if [ "$BLENDER" = 1 ]; then
+    # bpy's own libraries are in its wheel; these X11/GL client libraries are the system's.
+    for lib in libX11.so.6 libXext.so.6 libXfixes.so.3 libXi.so.6 libXrender.so.1 libGL.so.1 \
+               libSM.so.6 libICE.so.6 libxkbcommon.so.0; do
+        if ! ldconfig -p | grep -q "$lib"; then
+            echo "setup: installing the X11/GL client libraries that bpy links against"
+            apt_install libx11-6 libxext6 libxfixes3 libxi6 libxrender1 libgl1 libsm6 libice6 \
+                libxkbcommon0
+            break
+        fi
+    done
     [ -x .venv-blender/bin/python ] || "$PYTHON" -m venv .venv-blender
     if ! .venv-blender/bin/python -c "import bpy, sys; sys.exit(bpy.app.version_string != '$BPY_VERSION')" 2>/dev/null; then
         echo "setup: installing bpy $BPY_VERSION into .venv-blender (Blender as a module, ~370 MB)"

@@ -265,7 +265,7 @@ def truncation_kept(envelope_det: Any, bandwidth: Any, dim: int,
 #: ``P(chi^2_3 <= 2 x0 s^2) / P(chi^2_3 <= 2 x0)``, maximum absolute error 1.2e-6 in
 #: float32 (``tests/test_filtering.py`` checks it). Below ``s = 1/4`` the kept variance
 #: is below ``s^3 < FADE_END``: the noise is dropped whatever the factor.
-_TRUNC3_C = (0.93441810937378, 0.25312966965768224, -0.3945547677999377,
+TRUNC3_C = (0.93441810937378, 0.25312966965768224, -0.3945547677999377,
              0.27037880141869763, 0.016184646408041577, -0.16510891762886148,
              0.09802795944719479, 0.015145304159807516, -0.04272469448705394,
              0.012095486280248173, 0.006337381581509446, -0.003329105442248077)
@@ -280,7 +280,7 @@ def truncation_kept_root(root: Any, dim: int, radius_scale: Any = 1.0) -> Any:
     With ``det Q = 1 / (2^D |C1|)`` and ``r^2 = x0 c0`` (``x0 = -2 ln TRUNCATION``), the
     ball's ``b r^2 = x0 s^2 root^(2 / D)`` (``s`` = ``radius_scale``): in 2D the exact
     ``1 - exp(-x)``; in 3D at the unfiltered radius (``radius_scale`` the float 1) the
-    polynomial :data:`_TRUNC3_C` in ``root^(1/3)`` (error 1.2e-6), else the exact form.
+    polynomial :data:`TRUNC3_C` in ``root^(1/3)`` (error 1.2e-6), else the exact form.
     """
     x0 = -2.0 * math.log(_noise.TRUNCATION)
     unfiltered = _ball_fraction(x0, dim)
@@ -291,8 +291,8 @@ def truncation_kept_root(root: Any, dim: int, radius_scale: Any = 1.0) -> Any:
     if isinstance(radius_scale, float) and radius_scale == 1.0:
         s = _cbrt_unit(dr.clip(root, _TRUNC3_S_MIN**3, 1.0))
         z = (s - 0.625) * (1.0 / 0.375)
-        p = dr.fma(z, _TRUNC3_C[-1], _TRUNC3_C[-2])
-        for c in _TRUNC3_C[-3::-1]:
+        p = dr.fma(z, TRUNC3_C[-1], TRUNC3_C[-2])
+        for c in TRUNC3_C[-3::-1]:
             p = dr.fma(p, z, c)
         return p
     return _ball_fraction(x0 * radius_scale * radius_scale * dr.cbrt(root * root), 3) * (

@@ -60,22 +60,26 @@ _WEIGHT_MOMENT2 = 1.0
 #: it off.
 UNROLL_ROWS_IMPULSES = 1
 
-_LCG_MUL = 1664525
-_LCG_ADD = 1013904223
+#: The impulse generator: ``rng <- rng * LCG_MUL + LCG_ADD`` (mod 2^32), Numerical
+#: Recipes' LCG. These constants, and the polynomials below, are the algorithm's
+#: definition: the exported shaders (:mod:`mi_gabor.export`) read them from here.
+LCG_MUL = 1664525
+LCG_ADD = 1013904223
 
-# 2^t on [-1/2, 1/2] and sin(2 pi s) / s in s^2 on [-1/4, 1/4]: Chebyshev fits, max
-# errors 1.7e-7 (relative) and 3e-8 (absolute). (Degree 4 for 2^t, 2.7e-6, saved one FMA
-# per impulse, within the timing noise, and tipped the greedy spectral fit of a test.)
-_EXP2_C = (1.0000000755142244, 0.6931472067162208, 0.24022107265229553, 0.05550327202259954,
-           0.00967604192991675, 0.0013400436945358244)
-# 2^t for the filtered kernel only (:func:`_exp2_neg`): degree 4, relative error 2.7e-6
-# (a relative-error minimax fit), one FMA fewer per impulse. The point path and the
-# analysis keep _EXP2_C's bits; filtered colours move by at most 7e-7 (the bench's 16-spp
-# solid from afar and plane; the solid's texture alone then takes 0.93-0.95x the time).
-_EXP2_NEG_C = (0.9999992615941886, 0.6931218641180361, 0.24024747962216822,
-               0.05591747869382372, 0.00956984101430348)
-_SIN_C = (6.283185280254754, -41.34168066379871, 81.60248033349706, -76.58127233317532,
-          39.7606102947985)
+#: 2^t on [-1/2, 1/2] and sin(2 pi s) / s in s^2 on [-1/4, 1/4]: Chebyshev fits, max
+#: errors 1.7e-7 (relative) and 3e-8 (absolute). (Degree 4 for 2^t, 2.7e-6, saved one FMA
+#: per impulse, within the timing noise, and tipped the greedy spectral fit of a test.)
+EXP2_C = (1.0000000755142244, 0.6931472067162208, 0.24022107265229553, 0.05550327202259954,
+          0.00967604192991675, 0.0013400436945358244)
+#: 2^t for the filtered kernel only (:func:`_exp2_neg`): degree 4, relative error 2.7e-6
+#: (a relative-error minimax fit), one FMA fewer per impulse. The point path and the
+#: analysis keep EXP2_C's bits; filtered colours move by at most 7e-7 (the bench's 16-spp
+#: solid from afar and plane; the solid's texture alone then takes 0.93-0.95x the time).
+EXP2_NEG_C = (0.9999992615941886, 0.6931218641180361, 0.24024747962216822,
+              0.05591747869382372, 0.00956984101430348)
+#: sin(2 pi s) / s as a polynomial in s^2 (see EXP2_C).
+SIN_C = (6.283185280254754, -41.34168066379871, 81.60248033349706, -76.58127233317532,
+         39.7606102947985)
 
 
 def kernel_radius(bandwidth: Any) -> Any:
@@ -128,7 +132,7 @@ def hash_u32(x: Any) -> Any:
     return x ^ (x >> 16)
 
 
-def _mix_u32(x: Any) -> Any:
+def mix_u32(x: Any) -> Any:
     """:func:`hash_u32` without its last xorshift, the per-sub-cell seed: its top bits
     (the signs, and through the LCG's multiply every position) are as well mixed; the
     last xorshift only spreads them into the low bits."""
@@ -290,7 +294,7 @@ def gabor_noise(
         ``gradient`` the tuple (value, d/dd_0, ...)."""
         us = []
         for _ in range(dim):
-            rng = rng * _LCG_MUL + _LCG_ADD
+            rng = rng * LCG_MUL + LCG_ADD
             us.append(dr.reinterpret_array(Float, (rng >> 9) | 0x3F800000))  # in [1, 2)
         if chol is None:
             d = [r - u for r, u in zip(rel, us)]
@@ -356,7 +360,7 @@ def gabor_noise(
                 extra = Float(rng & 0xFFFF) * (1.0 / 65536.0) < extra_p
             for i in range(n_max):
                 if i and i % 16 == 0:
-                    rng = rng * _LCG_MUL + _LCG_ADD
+                    rng = rng * LCG_MUL + LCG_ADD
                     words = rng
                 keep = extra if (i == base and extra is not None) else True
                 rng, acc = impulse(i, rng, words, rel, keep, acc)
@@ -369,7 +373,7 @@ def gabor_noise(
 
         def body(i, rng, words, acc):
             refill = (i > 0) & ((i & 15) == 0)
-            stepped = rng * _LCG_MUL + _LCG_ADD
+            stepped = rng * LCG_MUL + LCG_ADD
             rng = dr.select(refill, stepped, rng)
             words = dr.select(refill, stepped, words)
             rng, acc = impulse(i & 15, rng, words, rel, True, acc)
@@ -405,7 +409,7 @@ def gabor_noise(
         # of neighbouring sub-cells and lost half of a sparse noise's variance).
         row = None if chol is None else row_local(rel_rows)
         for ox in range(-k, k + 1):
-            hc = _mix_u32(h ^ (cell_u[0] + (ox & 0xFFFFFFFF)))
+            hc = mix_u32(h ^ (cell_u[0] + (ox & 0xFFFFFFFF)))
             rel = [frac1[0] - float(ox), *rel_rows] if chol is None or sampler else None
             acc = sub_cell(hc, rel if chol is None else row(ox, rel), acc)
         return c + 1, acc
@@ -519,7 +523,7 @@ def _ring(seed, cell_u, frac1, k, reach, active, acc, sub_cell, Float, UInt32, I
         for ax in range(1, dim):
             h = hash_u32(h ^ (cell_u[ax] + UInt32(o[ax])))
             rel.append(frac1[ax] - Float(o[ax]))
-        acc = sub_cell(_mix_u32(h ^ (cell_u[0] + UInt32(o[0]))), rel, acc)
+        acc = sub_cell(mix_u32(h ^ (cell_u[0] + UInt32(o[0]))), rel, acc)
         # Next offset (x fastest), jumping over the block the row loop covered.
         o = list(o)
         carry = None
@@ -583,8 +587,8 @@ def _exp2(x: Any, Float: Any, Int32: Any) -> Any:
         return dr.exp2(x)
     n = dr.round(x)
     t = x - n
-    p = dr.fma(t, _EXP2_C[5], _EXP2_C[4])
-    for c in _EXP2_C[3::-1]:
+    p = dr.fma(t, EXP2_C[5], EXP2_C[4])
+    for c in EXP2_C[3::-1]:
         p = dr.fma(p, t, c)
     bits = dr.reinterpret_array(Int32, p) + (Int32(n) << 23)
     return dr.reinterpret_array(Float, bits)
@@ -593,11 +597,11 @@ def _exp2(x: Any, Float: Any, Int32: Any) -> Any:
 def _exp2_neg(s: Any, Float: Any, Int32: Any) -> Any:
     """2^-s for s in [0, 60], as :func:`_exp2` without negating s (round, ``t = n - s``
     in [-1/2, 1/2], the exponent subtracted from the bits) and with the degree-4
-    :data:`_EXP2_NEG_C` (relative error 2.7e-6): the filtered kernel's envelope."""
+    :data:`EXP2_NEG_C` (relative error 2.7e-6): the filtered kernel's envelope."""
     n = dr.round(s)
     t = n - s
-    p = dr.fma(t, _EXP2_NEG_C[4], _EXP2_NEG_C[3])
-    for c in _EXP2_NEG_C[2::-1]:
+    p = dr.fma(t, EXP2_NEG_C[4], EXP2_NEG_C[3])
+    for c in EXP2_NEG_C[2::-1]:
         p = dr.fma(p, t, c)
     bits = dr.reinterpret_array(Int32, p) - (Int32(n) << 23)
     return dr.reinterpret_array(Float, bits)
@@ -608,7 +612,7 @@ def _cos_2pi(u: Any, Float: Any) -> Any:
     an odd degree-9 polynomial on [-1/4, 1/4] (absolute error 3e-8)."""
     s = 0.25 - dr.abs(u - dr.round(u))
     s2 = s * s
-    p = dr.fma(s2, _SIN_C[4], _SIN_C[3])
-    for c in _SIN_C[2::-1]:
+    p = dr.fma(s2, SIN_C[4], SIN_C[3])
+    for c in SIN_C[2::-1]:
         p = dr.fma(p, s2, c)
     return p * s

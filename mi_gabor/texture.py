@@ -280,7 +280,7 @@ class ProceduralTexture:
         if removed is None:
             return [self._histogram(v, arr) for v, arr in zip(sums, self._arrays(backend))], None
         means, variances = [], []
-        for v, s, (packed, affine) in zip(sums, removed, self._prefilter_tables(backend)):
+        for v, s, (packed, affine) in zip(sums, removed, self.prefilter_tables(backend)):
             UInt32 = dr.uint32_array_t(type(v))
             lo, v_scale, s_scale = (dr.gather(type(v), affine, UInt32(i)) for i in range(3))
             m, m2 = _filtering.table_lookup(packed, 2, v, s, lo, v_scale, s_scale,
@@ -295,13 +295,16 @@ class ProceduralTexture:
         before filtered evaluations are traced inside a symbolic loop or a virtual call,
         where new arrays cannot be created."""
         backend = dr.JitBackend.LLVM if backend is None else backend
-        self._prefilter_tables(backend)
+        self.prefilter_tables(backend)
         _filtering.srgb_table(backend)
         for pack in self._arrays(backend):
             for layer in pack.layers:
                 layer.prepare(dims)
 
-    def _prefilter_tables(self, backend: Any) -> list[tuple[Any, Any]]:
+    def prefilter_tables(self, backend: Any) -> list[tuple[Any, Any]]:
+        """Per channel, the prefiltered H of a backend: ``E[H]`` and ``E[H^2]`` packed by
+        :func:`~mi_gabor.filtering.pack_corners`, and ``(lo, v_scale, s_scale)`` of
+        :func:`~mi_gabor.filtering.table_lookup` (opaque Float arrays)."""
         # Built on the first filtered evaluation only (a few ms per channel); H is not a
         # traversed parameter, so the tables never go stale.
         if backend not in self._prefilter:

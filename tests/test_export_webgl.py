@@ -74,11 +74,11 @@ def test_hashes_and_impulse_bits_are_equal_bit_for_bit(browser):
     n = np.arange(64 * 64, dtype=np.uint64)
     x = ((n * 0x9E3779B9 + 12345) & 0xFFFFFFFF).astype(np.uint32)
     X = m.UInt32(x)
-    r = noise._mix_u32(X) * noise._LCG_MUL + noise._LCG_ADD
+    r = noise.mix_u32(X) * noise.LCG_MUL + noise.LCG_ADD
     pos = dr.reinterpret_array(m.Float, (r >> 9) | 0x3F800000) - m.Float(X >> 16)
     got = img.reshape(-1, 4)
     assert np.array_equal(got[:, 0], np.asarray(noise.hash_u32(X)))
-    assert np.array_equal(got[:, 1], np.asarray(noise._mix_u32(X)))
+    assert np.array_equal(got[:, 1], np.asarray(noise.mix_u32(X)))
     assert np.array_equal(got[:, 2], np.asarray(r))
     assert np.array_equal(got[:, 3], np.asarray(pos, dtype=np.float32).view(np.uint32))
 

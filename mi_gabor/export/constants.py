@@ -3,13 +3,12 @@ functions and the per-noise values it computes, read from the modules it runs.
 
 Nothing here is retyped: the polynomial coefficients, the LCG, the truncation and the
 sub-cell division are the evaluator's module constants; the two 32-bit mixes are traced
-from :func:`mi_gabor.noise.hash_u32` and ``noise._mix_u32`` themselves (run on a
+from :func:`mi_gabor.noise.hash_u32` and :func:`mi_gabor.noise.mix_u32` themselves (run on a
 recording stand-in for a UInt32 array, :class:`_Word`); the per-noise values (rotation
 cosines, unit-variance factors, sub-cell sides, seeds, filtering constants) are the rows
 that the evaluator's Gabor layer (:class:`mi_gabor.kinds.gabor.GaborLayer`) computes in
 Dr.Jit for its filtered path, and the prefiltered H tables the arrays that
-:class:`mi_gabor.texture.ProceduralTexture` builds. This module is the one place that
-reads names the evaluator keeps private (listed in :data:`PRIVATE_NAMES`).
+:class:`mi_gabor.texture.ProceduralTexture` builds.
 """
 
 from __future__ import annotations
@@ -26,17 +25,12 @@ from .. import texture as _texture
 from ..kinds import gabor as _gabor
 from .lang import Language
 
-#: The evaluator's private names this module reads (for whoever renames them).
-PRIVATE_NAMES = ("noise._LCG_MUL", "noise._LCG_ADD", "noise._EXP2_C", "noise._EXP2_NEG_C",
-                 "noise._SIN_C", "noise._mix_u32", "filtering._TRUNC3_C",
-                 "kinds.gabor._FilteredNoiseAt", "ProceduralTexture._prefilter_tables")
-
-LCG_MUL = _noise._LCG_MUL
-LCG_ADD = _noise._LCG_ADD
-EXP2_C = _noise._EXP2_C
-EXP2_NEG_C = _noise._EXP2_NEG_C
-SIN_C = _noise._SIN_C
-TRUNC3_C = _filtering._TRUNC3_C
+LCG_MUL = _noise.LCG_MUL
+LCG_ADD = _noise.LCG_ADD
+EXP2_C = _noise.EXP2_C
+EXP2_NEG_C = _noise.EXP2_NEG_C
+SIN_C = _noise.SIN_C
+TRUNC3_C = _filtering.TRUNC3_C
 TRUNCATION = _noise.TRUNCATION
 SUBDIVISION = _noise.SUBDIVISION
 ROW_FIELDS = _gabor.ROW_FIELDS
@@ -94,11 +88,11 @@ def traced_function(lang: Language, name: str, fn: Callable[[Any], Any]) -> str:
 
 def hash_functions(lang: Language) -> str:
     """``mg_hash`` (:func:`mi_gabor.noise.hash_u32`) and ``mg_mix`` (the per-sub-cell
-    seed, ``noise._mix_u32``), and ``mg_lcg``, the impulse generator's step."""
+    seed, ``noise.mix_u32``), and ``mg_lcg``, the impulse generator's step."""
     lcg = (f"{lang.uint} mg_lcg({lang.uint} x) {{\n    return x * {lang.u(LCG_MUL)} + "
            f"{lang.u(LCG_ADD)};\n}}\n")
     return (traced_function(lang, "mg_hash", _noise.hash_u32)
-            + traced_function(lang, "mg_mix", _noise._mix_u32) + lcg)
+            + traced_function(lang, "mg_mix", _noise.mix_u32) + lcg)
 
 
 # ----------------------------------------------------------------------------- values
@@ -131,15 +125,11 @@ def noise_values(tex: _texture.ProceduralTexture, channel: int, dim: int) -> lis
     """The Gabor noises of one channel for points of ``dim`` coordinates: the rows of
     the evaluator's filtered path (the same Dr.Jit expressions as its point path)."""
     import drjit as dr
-    import drjit.llvm.ad as m
 
     layer = tex.parameter_arrays(dr.JitBackend.LLVM)[channel]
     if not layer.n_noises:
         return []
-    with dr.suspend_grad():
-        cols = _gabor._FilteredNoiseAt.table_columns(layer, m.Float, tex.depth_axis, dim)
-        dr.eval(cols)
-    table = np.stack([np.asarray(c, dtype=np.float32) for c in cols], axis=1)
+    table = layer.row_values(dim)
     out = []
     for k in range(layer.n_noises):
         row = {name: float(v) for name, v in zip(ROW_FIELDS, table[k])}
@@ -166,7 +156,7 @@ def prefilter_tables(tex: _texture.ProceduralTexture) -> list[PrefilterTable]:
     import drjit as dr
 
     out = []
-    for packed, affine in tex._prefilter_tables(dr.JitBackend.LLVM):
+    for packed, affine in tex.prefilter_tables(dr.JitBackend.LLVM):
         lo, v_scale, s_scale = (float(v) for v in np.asarray(affine, dtype=np.float32))
         out.append(PrefilterTable(np.asarray(packed, dtype=np.float32), lo, v_scale, s_scale))
     return out

@@ -124,13 +124,20 @@ class GaborLayer(Layer):
             if dr.flag(dr.JitFlag.SymbolicScope):
                 return None
             m = jit_module(dr.backend_v(self.weight))
-            with dr.suspend_grad():
-                cols = _FilteredNoiseAt.table_columns(self, m.Float, self.options.depth_axis,
-                                                      dim)
-                dr.eval(cols)
-            words = np.stack([np.asarray(c, dtype=np.float32) for c in cols], axis=1)
+            words = self.row_values(dim)
             self.noise_rows[dim] = opaque(m.UInt32, words.view(np.uint32), np.uint32)
         return self.noise_rows[dim]
+
+    def row_values(self, dim: int) -> np.ndarray:
+        """The per-noise rows for points of ``dim`` coordinates as numpy: shape
+        ``(n_noises, len(ROW_FIELDS))``, float32 (the ``seed`` column holds the seed's
+        bits: ``.view(np.uint32)``). Computed in Dr.Jit with the point path's
+        expressions; what the filtered path reads, and what the exporters bake in."""
+        m = jit_module(dr.backend_v(self.weight))
+        with dr.suspend_grad():
+            cols = _FilteredNoiseAt.table_columns(self, m.Float, self.options.depth_axis, dim)
+            dr.eval(cols)
+        return np.stack([np.asarray(c, dtype=np.float32) for c in cols], axis=1)
 
     def _rebuild_noise_tables(self) -> None:
         # New parameter values: rebuild the rows already built (not lazily: the next

@@ -145,7 +145,7 @@ class TableSampler:
         """``(rng, F, phase, amplitude)``: two generator steps (the bin and its coin; the
         phase), two gathers. ``F`` in cycles per noise-space unit, phase in turns."""
         Float, UInt32 = self.Float, self.UInt32
-        rng = rng * _noise._LCG_MUL + _noise._LCG_ADD
+        rng = rng * _noise.LCG_MUL + _noise.LCG_ADD
         t = Float(rng >> 8) * (self.n / 16777216.0)  # uniform in [0, n)
         b = dr.minimum(UInt32(t), UInt32(int(self.n) - 1))
         coin = UInt32((t - Float(b)) * 65536.0)
@@ -156,7 +156,7 @@ class TableSampler:
         col = Float(b) - row * self.cols
         fx = (col - self.half) * self.step
         fy = row * self.step
-        rng = rng * _noise._LCG_MUL + _noise._LCG_ADD
+        rng = rng * _noise.LCG_MUL + _noise.LCG_ADD
         phase = Float(rng >> 8) * (1.0 / 16777216.0)
         return rng, [fx, fy] + [Float(0.0)] * (self.dim - 2), phase, amp
 
