@@ -113,7 +113,10 @@ def unit_variance_scale(bandwidth: Any, frequency: Any, impulses_per_cell: Any,
     r = kernel_radius(bandwidth)
     density = impulses_per_cell / r**dim
     integral = 0.5 * (2.0 * a2) ** (-0.5 * dim) * (1.0 + dr.exp(-2.0 * math.pi * frequency**2 / a2))
-    return dr.rsqrt(density * _WEIGHT_MOMENT2 * integral)
+    # sqrt and a division, not dr.rsqrt: the LLVM backend lowers rsqrt to the CPU's
+    # approximate instruction (rsqrt14 with AVX-512, rsqrtps with AVX2) plus a Newton
+    # step, whose last bits differ between CPUs; sqrt and division are IEEE-exact.
+    return dr.rcp(dr.sqrt(density * _WEIGHT_MOMENT2 * integral))
 
 
 def sub_cell_side(bandwidth: Any, dim: int) -> tuple[Any, Any]:
@@ -561,8 +564,9 @@ def _cholesky_upper(p: Sequence[Any], dim: int) -> list[list[Any]]:
         piv = P[i][i]
         for k in range(i):
             piv = dr.fma(-U[k][i], U[k][i], piv)
-        inv = dr.rsqrt(dr.maximum(piv, 1e-30))
-        U[i][i] = piv * inv
+        root = dr.sqrt(dr.maximum(piv, 1e-30))  # not dr.rsqrt: see unit_variance_scale
+        inv = dr.rcp(root)
+        U[i][i] = root
         for j in range(i + 1, dim):
             v = P[i][j]
             for k in range(i):

@@ -169,7 +169,8 @@ def unit_variance_scale(bandwidth: Any, impulses_per_cell: Any, dim: int) -> Any
     :func:`mi_gabor.noise.unit_variance_scale` at a carrier far from 0."""
     a2 = bandwidth * bandwidth
     density = impulses_per_cell / _noise.kernel_radius(bandwidth) ** dim
-    return dr.rsqrt(density * 0.5 * (2.0 * a2) ** (-0.5 * dim))
+    # Not dr.rsqrt (CPU-dependent bits: see mi_gabor.noise.unit_variance_scale).
+    return dr.rcp(dr.sqrt(density * 0.5 * (2.0 * a2) ** (-0.5 * dim)))
 
 
 def pack(t: SpectralTable, m: Any) -> tuple[Any, Any, tuple[Any, Any, Any]]:
