@@ -1,7 +1,5 @@
 """The benchmark's inputs are what the issue asks for (its figures are printed, not tested)."""
 
-import pytest
-
 from mi_gabor.app.bench import bench_descriptor, bench_throughput, kernel_evaluations_per_point
 
 
@@ -17,36 +15,43 @@ def test_throughput_runs_on_a_small_grid():
     r = bench_throughput(repeats=1, size=64)
     assert r["size"] == 64 and r["kernel_evals_per_point"] == 720
     assert r["steady_s"] > 0 and r["first_call_warm_cache_s"] > 0
-    assert r["original_steady_s"] > 0 and r["points_per_s_vs_original"] > 0
+    assert r["steady_8185dc7_s"] > 0 and r["points_per_s_vs_8185dc7"] > 0
 
 
-def test_reference_kernel_is_the_original_noise():
-    # The yardstick is a unit-variance noise of the same spectrum (else its speed-up
-    # compares different work), and the swap leaves the current kernel in place.
+#: Pixels (row, column) of commit 8185dc7's own ``synthesize(bench_descriptor(), 64, 48)``,
+#: printed by that commit's tree (``git archive 8185dc7``) with AVX-512; restricted to
+#: AVX2 the commit's values moved by at most 1.2e-7.
+_PIXELS_8185DC7 = {
+    (0, 0): (0.4740614891052246, 0.43060317635536194, 0.11165846139192581),
+    (5, 17): (0.41241657733917236, 0.2566084861755371, 0.3018925189971924),
+    (23, 40): (0.5777199864387512, 0.40407323837280273, 0.5084265470504761),
+    (47, 63): (0.4491894841194153, 0.30332228541374207, 0.37953025102615356),
+    (31, 2): (0.5480078458786011, 0.5185531377792358, 0.46909958124160767),
+}
+_MEAN_8185DC7 = (0.49808916449546814, 0.40051499009132385, 0.29752662777900696)
+
+
+def test_reference_is_the_evaluator_of_8185dc7(monkeypatch):
+    # The yardstick gives the commit's values, and it does not run today's noise: with
+    # today's kernel and texture made unusable it still does.
     import numpy as np
 
-    from mi_gabor import noise
-    from mi_gabor.app.reference_kernel import original_kernel
-    from mi_gabor.descriptor import (
-        Channel,
-        ColorTransform,
-        Descriptor,
-        ExampleInfo,
-        GaborNoise,
-        HistogramMap,
-    )
-    from mi_gabor.texture import synthesize
+    from mi_gabor import noise, texture
+    from mi_gabor.app import reference_kernel as reference
+    from mi_gabor.variant import ensure_variant
 
-    kernel = noise.gabor_noise
-    n = GaborNoise(1.0, 0.08, 0.7, (2.0, 1.0), 0.3, 0.06, 8)
-    d = Descriptor(ExampleInfo(64, 64, 1), ColorTransform((0.5,) * 3, ((1.0,),) * 3),
-                   (Channel((n,), (), HistogramMap.identity()),), seed=1)
-    with original_kernel():
-        old = synthesize(d, 256, 256, zoom=0.5, stage="noise")[..., 0]
-    new = synthesize(d, 256, 256, zoom=0.5, stage="noise")[..., 0]
-    assert noise.gabor_noise is kernel
-    assert old.var() == pytest.approx(1.0, abs=0.15) and new.var() == pytest.approx(1.0, abs=0.15)
-    assert np.abs(old - new).max() > 0.1  # other impulses: it is another kernel
+    ensure_variant()
+
+    def broken(*args, **kwargs):
+        raise AssertionError("the yardstick called today's evaluator")
+
+    monkeypatch.setattr(noise, "gabor_noise", broken)
+    monkeypatch.setattr(texture, "synthesize", broken)
+    img = reference.synthesize(reference.ReferenceTexture(bench_descriptor()), 64, 48)
+    assert img.shape == (48, 64, 3)
+    for (i, j), rgb in _PIXELS_8185DC7.items():
+        np.testing.assert_allclose(img[i, j], rgb, rtol=0, atol=1e-6)
+    np.testing.assert_allclose(img.mean(axis=(0, 1)), _MEAN_8185DC7, rtol=0, atol=1e-6)
 
 
 def test_render_bench_times_the_shipped_and_the_point_sampled_plane():

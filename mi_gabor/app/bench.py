@@ -1,15 +1,21 @@
 """``mi-gabor bench``: speed figures of the evaluator, the plugin and the analysis.
 
-It prints figures; it asserts nothing. Targets (2-core CPU, LLVM): >= 1e9 kernel
-evaluations/s steady state, first call <= 2 s, plane render <= 2x the bitmap one at 16 and
-at 1 spp (CPU-seconds), first render in a fresh process with an empty kernel cache
-<= 1.5 s, no kernel rebuilt with a warm cache, a 128^2 RGB analysis in a fresh process
-<= 2 s.
+It prints figures; it asserts nothing. Targets (issue 20; 2-core CPU, LLVM, with AVX-512
+and restricted to AVX2 alike): the evaluator (point-sampled, bench descriptor) >= 1.5x
+the evaluator of commit 8185dc7 in points per CPU-second, plane render <= 1.5x the
+bitmap one at 16 and at 1 spp (CPU-seconds), first render in a fresh process <= 1.0 s,
+no kernel rebuilt with a warm cache, a 128^2 RGB analysis in a fresh process <= 1.5 s
+wall, imports included.
+
+The "before" of ``points_per_s_vs_8185dc7`` is a frozen copy of 8185dc7's whole point
+evaluator (:mod:`.reference_kernel`), verified against the commit's own tree: the same
+LLVM kernel instruction for instruction, the same image bit for bit, and 0.97-1.07x the
+commit's speed in alternated processes with AVX-512 and with AVX2 (the module's
+docstring has the figures). The two are timed alternately in one process.
 """
 
 from __future__ import annotations
 
-import contextlib
 import json
 import math
 import os
@@ -77,36 +83,42 @@ def kernel_evaluations_per_point(descriptor: Descriptor, dim: int = 2) -> int:
 
 def bench_throughput(repeats: int = 5, size: int = BENCH_SIZE) -> dict[str, float]:
     """Steady-state evaluation of the bench descriptor on a size x size grid (RGB stage),
-    and its speed against the kernel before issue 9 (:mod:`.reference_kernel`).
+    and its speed against the evaluator of commit 8185dc7 as it landed, before the speed
+    work of issue 9 (:mod:`.reference_kernel`, a frozen copy verified against the commit
+    for values and speed; its docstring says how).
 
     CPU-seconds (``time.process_time``, all threads; wall times on a shared machine
     say more about the neighbours): the first call, then the fastest of ``repeats``,
-    the two kernels alternated call by call through the same texture and points so that
-    the neighbours' load weighs on both alike. ``points_per_s_vs_original`` is the ratio
-    of the two fastest times. ``kernel_evals_per_point`` counts the pairs of the
-    original algorithm (3^D cells of side r); the 2D evaluator computes fewer.
+    the two evaluators alternated call by call on the same grid so that the neighbours'
+    load weighs on both alike. ``points_per_s_vs_8185dc7`` is the ratio of the two
+    fastest times (``_median`` of the medians). ``kernel_evals_per_point`` counts the
+    pairs of 8185dc7's algorithm (3^D cells of side r); today's 2D evaluator computes
+    fewer.
     """
     from ..texture import ProceduralTexture, synthesize
     from ..variant import ensure_variant
-    from .reference_kernel import original_kernel
+    from . import reference_kernel as reference
 
     ensure_variant()
     d = bench_descriptor()
     tex = ProceduralTexture(d)
+    ref = reference.ReferenceTexture(d)
 
-    def timed(original: bool) -> float:
-        with original_kernel() if original else contextlib.nullcontext():
-            t0 = time.process_time()
+    def timed(old: bool) -> float:
+        t0 = time.process_time()
+        if old:
+            reference.synthesize(ref, size, size)
+        else:
             synthesize(tex, size, size)
-            return time.process_time() - t0
+        return time.process_time() - t0
 
     first = timed(False)
-    timed(True)  # the original's compile
+    timed(True)  # 8185dc7's compile
     times: dict[bool, list[float]] = {False: [], True: []}
     for i in range(repeats):
-        for original in (bool(i % 2), not i % 2):
-            times[original].append(timed(original))
-    steady, original_s = float(min(times[False])), float(min(times[True]))
+        for old in (bool(i % 2), not i % 2):
+            times[old].append(timed(old))
+    steady, old_s = float(min(times[False])), float(min(times[True]))
     points = size * size
     per_point = kernel_evaluations_per_point(d)
     return {
@@ -116,9 +128,10 @@ def bench_throughput(repeats: int = 5, size: int = BENCH_SIZE) -> dict[str, floa
         "points_per_s": points / steady,
         "kernel_evals_per_point": per_point,
         "kernel_evals_per_s": points * per_point / steady,
-        "original_steady_s": original_s,
-        "points_per_s_vs_original": original_s / steady,
-        "points_per_s_vs_original_median": float(np.median(times[True]) / np.median(times[False])),
+        "steady_8185dc7_s": old_s,
+        "points_per_s_8185dc7": points / old_s,
+        "points_per_s_vs_8185dc7": old_s / steady,
+        "points_per_s_vs_8185dc7_median": float(np.median(times[True]) / np.median(times[False])),
     }
 
 
@@ -336,9 +349,9 @@ def _print_table(r: dict[str, Any]) -> None:
           f"({r['size']}^2 in {r['steady_s']:.3f} CPU-s)")
     print(f"  kernel evaluations/s     {r['kernel_evals_per_s']:.3g}  "
           f"({r['kernel_evals_per_point']} per point)   target >= 1e9")
-    print(f"  vs the original kernel   {r['points_per_s_vs_original']:.2f}x  (median "
-          f"{r['points_per_s_vs_original_median']:.2f}x; original {r['original_steady_s']:.3f} "
-          "CPU-s)   target >= 2x")
+    print(f"  vs 8185dc7's evaluator   {r['points_per_s_vs_8185dc7']:.2f}x  (median "
+          f"{r['points_per_s_vs_8185dc7_median']:.2f}x; 8185dc7 {r['steady_8185dc7_s']:.3f} "
+          "CPU-s)   target >= 1.5x")
     print(f"  first call, empty cache  {r['first_call_s']:.2f}s  (import {r['import_s']:.2f}s)"
           f"   target <= 2 s")
     print(f"  first call, warm cache   {r['first_call_warm_cache_s']:.2f}s")
