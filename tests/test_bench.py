@@ -71,3 +71,36 @@ def test_pairs_per_lookup_counts_the_sub_cells():
     assert SUBDIVISION[2] == 2 and pairs_per_lookup(8, 2) == 50.0
     assert pairs_per_lookup(8, 3) == 216.0 and pairs_per_lookup(4, 4) == 324.0
     assert impulse_pairs(bench_descriptor()) == 10 * 50
+
+
+def test_lookup_cost_by_distance_splits_the_lookups_by_distance():
+    import math
+
+    import numpy as np
+
+    import mi_gabor
+    from mi_gabor.app import bench_filtering as bf
+
+    mi_gabor.register()
+    scene = bf._load("plane", 32, "path_footprint", "gabor")
+    sensor = scene.sensors()[0]
+    dist, _ = bf._geometry(scene, sensor)
+    textured = np.isfinite(dist)
+    (tex,) = bf._textures(scene)
+    r = bf.lookup_cost_by_distance(scene, sensor, tex, textured, dist, spp=1, repeats=1,
+                                   min_lookups=4096)
+    bands = r["bands"]
+    assert len(bands) == 4 and sum(b["lookups"] for b in bands) == textured.sum()
+    assert r["near"]["lookups"] + r["far"]["lookups"] == textured.sum()
+    # nearest first, each band beyond the one before; the far half begins at the median
+    assert all(a["distance"][1] <= b["distance"][0] for a, b in zip(bands, bands[1:]))
+    median = np.median(dist[textured])
+    assert r["near"]["distance"][1] < median <= r["far"]["distance"][0]
+    n_noises = sum(len(c.noises) for c in tex.tex.descriptor.channels)
+    for b in [*bands, r["near"], r["far"]]:
+        assert 0 < b["noises_per_lookup"] <= n_noises
+        assert b["pairs_per_lookup"] == 25 * b["noises_per_lookup"]  # N = 4: 5 x 5 sub-cells
+        assert math.isfinite(b["cpu_ns_per_lookup"]) and b["cpu_ns_per_lookup"] > 0
+    # the filter fades noises whose footprint is wide: fewer far away than near
+    assert bands[-1]["noises_per_lookup"] < bands[0]["noises_per_lookup"]
+    assert r["far_over_near_cpu"] == r["far"]["cpu_ns_per_lookup"] / r["near"]["cpu_ns_per_lookup"]

@@ -201,7 +201,7 @@ def bench_render(spp: int = 16, res: int = 512, repeats: int = 3) -> dict[str, f
 
 
 _COLD_RENDER = """
-import time, sys
+import json, time, sys
 c0, w0 = time.process_time(), time.perf_counter()
 import drjit as dr
 import mitsuba as mi
@@ -210,13 +210,17 @@ import numpy as np
 from mi_gabor.render import load_scene
 c1, w1 = time.process_time(), time.perf_counter()
 dr.set_flag(dr.JitFlag.KernelHistory, True)
+load = 0.0
 for texture in sys.argv[1:]:
+    t0 = time.process_time()
     scene = load_scene({scene!r}, {{"res": "{res}", "spp": "1", "texture": texture}})
+    load += time.process_time() - t0
     np.asarray(mi.render(scene, spp=1))
 c2, w2 = time.process_time(), time.perf_counter()
-misses = sum(1 for k in dr.kernel_history()
-             if k["type"] == dr.KernelType.JIT and not k["cache_hit"])
-print(c1 - c0, c2 - c1, w2 - w1, misses)
+jit = [k for k in dr.kernel_history() if k["type"] == dr.KernelType.JIT]
+print(json.dumps({{"import": c1 - c0, "first": c2 - c1, "wall": w2 - w1, "load": load,
+                  "misses": sum(not k["cache_hit"] for k in jit),
+                  "compile": sum(k.get("backend_time", 0.0) for k in jit) / 1000.0}}))
 """
 
 
@@ -233,17 +237,22 @@ def _same_structure(descriptor: Descriptor) -> Descriptor:
 
 
 def bench_cold_render(res: int = 256, warm_processes: int = 8) -> dict[str, float]:
-    """First render of scenes/plane.xml (1 spp) in a fresh process with an empty kernel
-    cache, then the kernel-cache misses of ``warm_processes`` fresh processes with the
-    cache warm.
+    """First render of scenes/plane.xml (1 spp) in a fresh process, with an empty kernel
+    cache and with a warm one, then the kernel-cache misses of ``warm_processes`` fresh
+    processes with the cache warm.
 
-    Dr.Jit keeps compiled kernels in ``$HOME/.drjit``; a temporary HOME empties it. The
-    warm processes render the plane alternately with the bundled descriptor and with one
-    of the same structure (other values and seed): a stable kernel hash means no miss.
-    Each starts from its own copy of the cache the cold process left, so that a kernel
-    one of them rebuilt cannot hide the same miss in the next (a miss that comes from
-    something that differs between processes shows only in some of them: the figure is
-    the most kernels any one process rebuilt, beside how many processes rebuilt one).
+    CPU-seconds from after the imports (mitsuba, its variant, ``mi_gabor.render``) to
+    the developed image: ``first_render_cold_s`` with an empty cache (of which
+    ``_load_s`` is the scene load, the plugin's set-up included, and ``_compile_s``
+    LLVM's compile time, wall, of the kernels Dr.Jit built), ``first_render_warm_cache_s``
+    the fastest warm-cache process with the same descriptor. Dr.Jit keeps compiled
+    kernels in ``$HOME/.drjit``; a temporary HOME empties it. The warm processes render
+    the plane alternately with the bundled descriptor and with one of the same structure
+    (other values and seed): a stable kernel hash means no miss. Each starts from its own
+    copy of the cache the cold process left, so that a kernel one of them rebuilt cannot
+    hide the same miss in the next (a miss that comes from something that differs
+    between processes shows only in some of them: the figure is the most kernels any one
+    process rebuilt, beside how many processes rebuilt one).
     """
     import shutil
 
@@ -258,59 +267,129 @@ def bench_cold_render(res: int = 256, warm_processes: int = 8) -> dict[str, floa
         cold_home = os.path.join(tmp, "cold")
         os.mkdir(cold_home)
 
-        def run(home: str, *textures: str) -> list[float]:
+        def run(home: str, *textures: str) -> dict[str, float]:
             out = subprocess.run([sys.executable, "-c", code, *textures],
                                  env=dict(os.environ, HOME=home),
                                  capture_output=True, text=True, check=True)
-            return [float(v) for v in out.stdout.split()[-4:]]
+            return json.loads(out.stdout.splitlines()[-1])
 
-        imports, cold, cold_wall, cold_misses = run(cold_home, str(wood))
+        cold = run(cold_home, str(wood))
         # One process per render: a second scene in one process gets other Mitsuba
         # object ids, which are literals of its kernel (that is Mitsuba's, not ours).
-        warm_misses = []
+        warm = []
         for i in range(warm_processes):
             home = os.path.join(tmp, f"warm{i}")
             shutil.copytree(cold_home, home)
-            warm_misses.append(int(run(home, str(wood) if i % 2 == 0 else other)[-1]))
+            warm.append((i % 2 == 0, run(home, str(wood) if i % 2 == 0 else other)))
             shutil.rmtree(home)
+    same = [r["first"] for wood_again, r in warm if wood_again]
+    misses = [int(r["misses"]) for _, r in warm]
     return {
-        "first_render_cold_s": cold,
-        "first_render_cold_wall_s": cold_wall,
-        "first_render_cold_import_s": imports,
-        "first_render_cold_kernels_compiled": int(cold_misses),
-        "warm_cache_misses": max(warm_misses, default=0),
+        "first_render_cold_s": cold["first"],
+        "first_render_cold_wall_s": cold["wall"],
+        "first_render_cold_import_s": cold["import"],
+        "first_render_cold_load_s": cold["load"],
+        "first_render_cold_compile_s": cold["compile"],
+        "first_render_cold_kernels_compiled": int(cold["misses"]),
+        "first_render_warm_cache_s": min(same, default=float("nan")),
+        "warm_cache_misses": max(misses, default=0),
         "warm_cache_processes": warm_processes,
-        "warm_cache_processes_with_a_miss": sum(m > 0 for m in warm_misses),
+        "warm_cache_processes_with_a_miss": sum(m > 0 for m in misses),
     }
 
 
 _COLD_ANALYSIS = """
-import time
+import json, time
 c0, w0 = time.process_time(), time.perf_counter()
+import drjit as dr
 import mitsuba as mi
 mi.set_variant('llvm_ad_rgb')
 from mi_gabor.analysis import analyze
+c1 = time.process_time()
+dr.set_flag(dr.JitFlag.KernelHistory, True)
 analyze({path!r})
-print(time.process_time() - c0, time.perf_counter() - w0)
+jit = [k for k in dr.kernel_history() if k["type"] == dr.KernelType.JIT]
+print(json.dumps({{"cpu": time.process_time() - c0, "wall": time.perf_counter() - w0,
+                  "import": c1 - c0,
+                  "compile": sum(k.get("backend_time", 0.0) for k in jit) / 1000.0}}))
 """
 
 
+def _child_run(args: list[str], home: str) -> tuple[float, float, str]:
+    """Run a fresh process with ``HOME=home``: (its CPU-seconds, wall seconds, stdout)."""
+    import resource
+
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    t0 = time.perf_counter()
+    out = subprocess.run(args, env=dict(os.environ, HOME=home), capture_output=True,
+                         text=True, check=True)
+    wall = time.perf_counter() - t0
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    return cpu, wall, out.stdout
+
+
 def bench_cold_analysis(name: str = "carpet") -> dict[str, float]:
-    """Analysis of one bundled 128 x 128 RGB example in a fresh process with an empty
-    kernel cache, imports included (CPU-seconds, and wall)."""
-    code = _COLD_ANALYSIS.format(path=str(bundled.example(name)))
-    with tempfile.TemporaryDirectory() as home:
-        out = subprocess.run([sys.executable, "-c", code], env=dict(os.environ, HOME=home),
-                             capture_output=True, text=True, check=True)
-    cpu, wall = (float(v) for v in out.stdout.split()[-2:])
-    return {"analysis_128_rgb_cold_s": cpu, "analysis_128_rgb_cold_wall_s": wall}
+    """Analysis of one bundled 128 x 128 RGB example in fresh processes, imports
+    included, with an empty Dr.Jit kernel cache (``_cold``) and then with the cache that
+    process left (``_warm_cache``); CPU-seconds and wall.
+
+    Twice: ``analyze()`` in a Python process that imports mitsuba and sets its variant
+    (``analysis_128_rgb_*``; ``_import_s`` is the imports' share, ``_compile_s`` LLVM's,
+    wall), and the command ``mi-gabor analyze EXAMPLE -o OUT.json -q`` as a user runs it
+    (``analysis_cli_128_rgb_*``: the process's whole life, interpreter start-up
+    included).
+    """
+    example = str(bundled.example(name))
+    code = _COLD_ANALYSIS.format(path=example)
+    out: dict[str, float] = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for kind, args in (
+            ("analysis_128_rgb", [sys.executable, "-c", code]),
+            ("analysis_cli_128_rgb", [sys.executable, "-m", "mi_gabor", "analyze", example,
+                                      "-o", os.path.join(tmp, "out.json"), "-q"]),
+        ):
+            home = os.path.join(tmp, kind)
+            os.mkdir(home)
+            for cache in ("cold", "warm_cache"):
+                cpu, wall, stdout = _child_run(args, home)
+                if kind == "analysis_128_rgb":
+                    r = json.loads(stdout.splitlines()[-1])
+                    cpu, wall = r["cpu"], r["wall"]
+                    if cache == "cold":
+                        out[f"{kind}_cold_import_s"] = r["import"]
+                        out[f"{kind}_cold_compile_s"] = r["compile"]
+                out[f"{kind}_{cache}_s"] = cpu
+                out[f"{kind}_{cache}_wall_s"] = wall
+    return out
+
+
+def _llvm_target() -> str:
+    """Dr.Jit's LLVM target as its compiled kernels see it: CPU name and lanes per packet
+    (read from libdrjit-core; ``"unknown"`` where that library does not say)."""
+    import ctypes
+
+    import drjit as dr
+
+    try:
+        dr.zeros(dr.llvm.Float, 1)
+        lib = ctypes.CDLL(os.path.join(os.path.dirname(dr.__file__), "libdrjit-core.so"))
+        cpu = lib._Z19jit_llvm_target_cpuv
+        cpu.restype = ctypes.c_char_p
+        width = lib._Z21jit_llvm_vector_widthv
+        width.restype = ctypes.c_uint32
+        return f"{cpu().decode()}, {width()} lanes"
+    except (OSError, AttributeError):
+        return "unknown"
 
 
 def run_bench(as_json: bool = False, analysis: bool = True, render: bool = True) -> dict[str, Any]:
     """Run the benchmarks and print them (a table, or one JSON object)."""
     import drjit as dr
 
-    results: dict[str, Any] = {"threads": dr.thread_count()}
+    results: dict[str, Any] = {"threads": dr.thread_count(),
+                               "llvm_target": _llvm_target(),
+                               "load_average_start": list(os.getloadavg())}
     d = bench_descriptor()
     results["descriptor"] = (
         f"{d.n_noises()} noises (6/2/2) + {d.n_cosines()} cosines, "
@@ -336,6 +415,7 @@ def run_bench(as_json: bool = False, analysis: bool = True, render: bool = True)
         else:
             paths = bundled.examples()
             results["analysis"] = bench_analysis(paths)
+    results["load_average_end"] = list(os.getloadavg())
     if as_json:
         print(json.dumps(results, indent=1, default=float))
     else:
@@ -344,7 +424,10 @@ def run_bench(as_json: bool = False, analysis: bool = True, render: bool = True)
 
 
 def _print_table(r: dict[str, Any]) -> None:
-    print(f"evaluator   {r['descriptor']}, {r['threads']} threads")
+    load = "/".join(f"{v:.1f}" for v in r["load_average_start"])
+    print(f"machine     LLVM target {r['llvm_target']}, {r['threads']} threads, load average "
+          f"{load} at the start")
+    print(f"evaluator   {r['descriptor']}")
     print(f"  points/CPU-s             {r['points_per_s']:.3g}  "
           f"({r['size']}^2 in {r['steady_s']:.3f} CPU-s)")
     print(f"  kernel evaluations/s     {r['kernel_evals_per_s']:.3g}  "
@@ -357,27 +440,40 @@ def _print_table(r: dict[str, Any]) -> None:
     print(f"  first call, warm cache   {r['first_call_warm_cache_s']:.2f}s")
     if "render_ratio_vs_bitmap" in r:
         print(f"render      plane 512^2 16 spp: gabor {r['render_gabor_s']:.2f}s, bitmap "
-              f"{r['render_bitmap_s']:.2f}s, ratio {r['render_ratio_vs_bitmap']:.2f}   target <= 2"
-              " (CPU-s)")
+              f"{r['render_bitmap_s']:.2f}s, ratio {r['render_ratio_vs_bitmap']:.2f}   "
+              "target <= 1.5 (CPU-s)")
         print(f"            plane 512^2 1 spp: gabor {r['render_gabor_1spp_s']:.3f}s, bitmap "
               f"{r['render_bitmap_1spp_s']:.3f}s, ratio {r['render_ratio_vs_bitmap_1spp']:.2f}"
-              "   target <= 2")
+              "   target <= 1.5")
         print(f"            point-sampled (path, filter=none): ratio "
               f"{r['render_ratio_point_sampled_vs_bitmap']:.2f} at 16 spp, "
               f"{r['render_ratio_point_sampled_vs_bitmap_1spp']:.2f} at 1 spp")
         print(f"            first renders (compile): gabor {r['render_gabor_first_s']:.2f}s, "
               f"bitmap {r['render_bitmap_first_s']:.2f}s")
-        print(f"            fresh process, empty kernel cache, plane 256^2 1 spp: load + render "
-              f"{r['first_render_cold_s']:.2f} CPU-s ({r['first_render_cold_wall_s']:.2f}s wall, "
-              f"imports {r['first_render_cold_import_s']:.2f}s)   target <= 1.5 s")
+        print(f"            fresh process, plane 256^2 1 spp, load + render after the imports: "
+              f"empty kernel cache {r['first_render_cold_s']:.2f} CPU-s "
+              f"({r['first_render_cold_wall_s']:.2f}s wall; load "
+              f"{r['first_render_cold_load_s']:.2f}, LLVM compile "
+              f"{r['first_render_cold_compile_s']:.2f}s of "
+              f"{r['first_render_cold_kernels_compiled']} kernels; imports "
+              f"{r['first_render_cold_import_s']:.2f}s before)   target <= 1.0;"
+              f" warm cache {r['first_render_warm_cache_s']:.2f} CPU-s")
         print(f"            warm cache, same descriptor and one of the same structure: "
               f"at most {r['warm_cache_misses']} kernels rebuilt per process "
               f"({r['warm_cache_processes_with_a_miss']} of {r['warm_cache_processes']} "
               "fresh processes rebuilt one)   target 0")
     if "analysis_128_rgb_cold_s" in r:
-        print(f"analysis    carpet 128^2 RGB, fresh process, empty cache, imports included: "
+        print(f"analysis    carpet 128^2 RGB, fresh process, imports included: empty kernel cache "
               f"{r['analysis_128_rgb_cold_s']:.2f} CPU-s ({r['analysis_128_rgb_cold_wall_s']:.2f}s"
-              " wall)   target <= 2 s")
+              f" wall; imports {r['analysis_128_rgb_cold_import_s']:.2f}, LLVM compile "
+              f"{r['analysis_128_rgb_cold_compile_s']:.2f}s), warm cache "
+              f"{r['analysis_128_rgb_warm_cache_s']:.2f} CPU-s "
+              f"({r['analysis_128_rgb_warm_cache_wall_s']:.2f}s wall)")
+        print(f"            mi-gabor analyze, whole process: empty cache "
+              f"{r['analysis_cli_128_rgb_cold_s']:.2f} CPU-s "
+              f"({r['analysis_cli_128_rgb_cold_wall_s']:.2f}s wall)   target <= 1.5 s wall; "
+              f"warm cache {r['analysis_cli_128_rgb_warm_cache_s']:.2f} CPU-s "
+              f"({r['analysis_cli_128_rgb_warm_cache_wall_s']:.2f}s wall)")
     if isinstance(r.get("analysis"), list):
         print("analysis    per example (seconds; noises/cosines per channel)")
         for row in r["analysis"]:

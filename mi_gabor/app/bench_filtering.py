@@ -279,6 +279,15 @@ def _geometry(scene: Any, sensor: Any) -> tuple[np.ndarray, np.ndarray]:
 def _lookup_noises(scene: Any, sensor: Any, spp: int, texture: Any) -> float:
     """Mean number of noises evaluated per primary lookup with the footprint of an
     ``spp`` render (ray differentials scaled by 1/sqrt(spp), as Mitsuba does)."""
+    si, valid, _ = _footprint_hits(scene, sensor, spp)
+    counts = np.asarray(texture.noises_evaluated(si, si.is_valid()))
+    return float(counts[valid].mean()) if valid.any() else 0.0
+
+
+def _footprint_hits(scene: Any, sensor: Any, spp: int) -> tuple[Any, np.ndarray, np.ndarray]:
+    """The primary hits through the pixel centres with the footprint of an ``spp`` render
+    (ray differentials scaled by 1/sqrt(spp), as Mitsuba does): the interactions, and
+    per pixel (row-major) whether it hit and the hit distance."""
     import drjit as dr
     import mitsuba as mi
 
@@ -289,9 +298,87 @@ def _lookup_noises(scene: Any, sensor: Any, spp: int, texture: Any) -> float:
     ray.scale_differential(1.0 / math.sqrt(spp))
     si = scene.ray_intersect(mi.Ray3f(ray), mi.RayFlags.All, True)
     si.compute_uv_partials(ray)
-    counts = np.asarray(texture.noises_evaluated(si, si.is_valid()))
     valid = np.asarray(si.is_valid())
-    return float(counts[valid].mean()) if valid.any() else 0.0
+    return si, valid, np.where(valid, np.asarray(si.t), np.inf)
+
+
+def lookup_cost_by_distance(scene: Any, sensor: Any, texture: Any, lookups: np.ndarray,
+                            dist: np.ndarray, spp: int = 16, bands: int = 4,
+                            repeats: int = 5, min_lookups: int = 1 << 20) -> dict[str, Any]:
+    """CPU time and work of the texture's lookups by distance from the camera.
+
+    The primary hits of ``lookups`` (a mask over the film's pixels, row-major; the
+    footprint of an ``spp`` render) are split at their distance quantiles into ``bands``
+    bands of equal counts, nearest first, and into the near and far halves (the median,
+    as the bench's far half). Each band's lookups, in pixel order (SIMD packets hold
+    neighbouring pixels, as in a render), are gathered into one array and evaluated by
+    ``texture.eval`` alone, in its own kernel, repeated to at least ``min_lookups``
+    lookups; CPU-seconds are the fastest of ``repeats``, the bands alternated, each time
+    on a fresh copy of the interactions (so that the plugin's per-interaction cache
+    cannot answer). Per band: CPU nanoseconds
+    per lookup, noises evaluated per lookup, and impulse-point pairs per lookup (noises
+    evaluated times the pairs of one noise's block, :func:`mi_gabor.noise.pairs_per_lookup`,
+    exact where every noise has the same impulse count and ``filter_radius`` is 1; else
+    the mean over the descriptor's noises).
+    """
+    import drjit as dr
+    import mitsuba as mi
+
+    from ..noise import pairs_per_lookup
+
+    si, valid, _ = _footprint_hits(scene, sensor, spp)
+    pixels = np.flatnonzero(lookups.ravel() & valid)
+    d = dist.ravel()[pixels]
+    edges = np.quantile(d, np.linspace(0.0, 1.0, bands + 1))
+    median = float(np.median(d))
+    groups: dict[str, np.ndarray] = {}
+    for b in range(bands):
+        upper = d <= edges[b + 1] if b == bands - 1 else d < edges[b + 1]
+        groups[f"band{b}"] = pixels[(d >= edges[b]) & upper]
+    groups["near"] = pixels[d < median]
+    groups["far"] = pixels[d >= median]
+    descriptor = texture.tex.descriptor
+    dim = 2 if texture.cfg["domain"] == "uv" else 3
+    pairs = [pairs_per_lookup(n.impulses_per_cell, dim) for c in descriptor.channels
+             for n in c.noises]
+    pairs_per_noise = float(np.mean(pairs)) if pairs else 0.0
+
+    def gathered(ix: np.ndarray, tiles: int = 1) -> Any:
+        sub = dr.gather(type(si), si, mi.UInt32(np.tile(ix, tiles).astype(np.uint32)))
+        dr.eval(sub)
+        return sub
+
+    # Each timing evaluates a band's lookups repeated to about ``min_lookups`` (in pixel
+    # order each time): tens of milliseconds, well above the launch overheads.
+    tiles = {k: max(1, -(-min_lookups // max(ix.size, 1))) for k, ix in groups.items()}
+
+    times: dict[str, list[float]] = {k: [] for k in groups}
+    for ix in groups.values():  # compile first
+        dr.eval(texture.eval(gathered(ix), True))
+    for r in range(repeats):
+        for k in (list(groups) if r % 2 == 0 else list(groups)[::-1]):
+            sub = gathered(groups[k], tiles[k])
+            t0 = time.process_time()
+            dr.eval(texture.eval(sub, True))
+            dr.sync_thread()  # the LLVM backend returns before its threads are done
+            times[k].append((time.process_time() - t0) / tiles[k])
+    out: dict[str, Any] = {"spp_footprint": spp, "bands": []}
+    for k, ix in groups.items():
+        sub = gathered(ix)
+        noises = float(np.mean(np.asarray(texture.noises_evaluated(sub, True))))
+        row = {
+            "distance": [float(d[np.isin(pixels, ix)].min()), float(d[np.isin(pixels, ix)].max())],
+            "lookups": int(ix.size),
+            "cpu_ns_per_lookup": 1e9 * min(times[k]) / ix.size,
+            "noises_per_lookup": noises,
+            "pairs_per_lookup": noises * pairs_per_noise,
+        }
+        if k.startswith("band"):
+            out["bands"].append(row)
+        else:
+            out[k] = row
+    out["far_over_near_cpu"] = out["far"]["cpu_ns_per_lookup"] / out["near"]["cpu_ns_per_lookup"]
+    return out
 
 
 def _textures(scene: Any) -> list[Any]:
@@ -358,6 +445,8 @@ def bench_scene(name: str, res: int = 512, ref_spp: int = 256, time_spp: int = 1
     per_lookup_1 = float(np.mean([_lookup_noises(fil, sensor, 1, t) for t in texs]))
     total = float(np.mean([sum(len(c.noises) for c in t.tex.descriptor.channels)
                            for t in texs]))
+    by_distance = lookup_cost_by_distance(fil, sensor, texs[0], textured, dist, time_spp,
+                                          repeats=repeats, min_lookups=min(1 << 20, 4 * res**2))
     extra: dict[str, Any] = {}
     if decompose:
         import mitsuba as mi
@@ -438,6 +527,7 @@ def bench_scene(name: str, res: int = 512, ref_spp: int = 256, time_spp: int = 1
         "noises_per_lookup_mean": per_lookup,
         "noises_per_lookup_mean_1spp": per_lookup_1,
         "noises_per_lookup_unfiltered": total,
+        "lookup_by_distance": by_distance,
         "far_pixels": int(far.sum()),
     }
 
