@@ -353,8 +353,9 @@ def lookup_cost_by_distance(scene: Any, sensor: Any, texture: Any, lookups: np.n
     tiles = {k: max(1, -(-min_lookups // max(ix.size, 1))) for k, ix in groups.items()}
 
     times: dict[str, list[float]] = {k: [] for k in groups}
-    for ix in groups.values():  # compile first
-        dr.eval(texture.eval(gathered(ix), True))
+    for k, ix in groups.items():  # compile, and allocate each size once, untimed
+        dr.eval(texture.eval(gathered(ix, tiles[k]), True))
+        dr.sync_thread()
     for r in range(repeats):
         for k in (list(groups) if r % 2 == 0 else list(groups)[::-1]):
             sub = gathered(groups[k], tiles[k])
