@@ -17,7 +17,10 @@ which:
 Distances: :func:`total_variation_distance` of normalised spectra on one grid;
 :func:`log_spectrum_distance`, :func:`radial_profile_distance` and
 :func:`angular_profile_distance` of Welch spectra; :func:`wasserstein1` of value
-distributions.
+distributions; :func:`structure_distance` (and :func:`structure_distances`, by group) of
+the band statistics that a Gaussian field cannot match (:func:`band_statistics`, kurtosis
+and magnitude spread of oriented band-pass responses and their correlations across scales
+and orientations; defined in :mod:`mi_gabor.band_statistics`, re-exported here).
 
 Grid and units
 --------------
@@ -35,6 +38,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+# Re-exported: this module is where the project's distances are found.
+from .band_statistics import BandStatistics as BandStatistics
+from .band_statistics import band_statistics as band_statistics
+from .band_statistics import structure_distance as structure_distance
+from .band_statistics import structure_distances as structure_distances
 from .errors import MiGaborError
 
 #: Largest Welch crop side, in pixels: enough frequency resolution for the examples'
