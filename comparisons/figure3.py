@@ -4,7 +4,8 @@ For each example: analyse it into a descriptor, synthesize ours through the
 ``gabor_noise`` evaluator, run the baselines at the same size and seed, and score every
 result with :func:`mi_gabor.comparisons.metrics.compare`, beside the two references of
 :func:`mi_gabor.comparisons.metrics.references` (random-phase pair: the estimator's floor;
-histogram-matched white noise: the ceiling).
+histogram-matched white noise: the ceiling). Every ``structure_ratio`` is read against one
+estimate of the example's Gaussian oracle (mean of 4 seeds at the figure's size).
 """
 
 from __future__ import annotations
@@ -13,6 +14,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -21,6 +23,7 @@ from mi_gabor.errors import MiGaborError
 from mi_gabor.image_io import make_folder, read_image, write_image
 
 from .baselines import run_baseline
+from .gaussian_oracle import oracle_structure
 from .metrics import compare, references
 from .montage import Cell, montage
 from .tables import LABELS, METHODS, write_tables
@@ -40,6 +43,9 @@ class TextureResult:
     references: dict[str, dict[str, float]] = field(default_factory=dict)
     analysis_s: dict[str, float] = field(default_factory=dict)
     counts: dict[str, str] = field(default_factory=dict)
+    #: The Gaussian oracle's structure distance (:func:`.gaussian_oracle.oracle_structure`:
+    #: mean, spread and seeds), the denominator of every ``structure_ratio``.
+    oracle: dict[str, Any] = field(default_factory=dict)
 
 
 def example_paths(examples: str | Path | None = None) -> list[Path]:
@@ -73,6 +79,8 @@ def run_texture(path: Path, size: int, seed: int, fast: bool = False,
 
     example = read_image(path, min_size=16)
     res = TextureResult(path.stem, example)
+    step("Gaussian oracle", 0.0)
+    res.oracle = oracle_structure(example, (size, size))
     example_bytes = example.size  # 8 bits per channel: what example-based methods keep
 
     for k, (key, method) in enumerate((("ours", "spectral"), ("ours_paper", "paper"))):
@@ -90,7 +98,8 @@ def run_texture(path: Path, size: int, seed: int, fast: bool = False,
         if example.ndim == 2:
             ours = ours[..., 0]
         res.images[key] = ours
-        res.metrics[key] = compare(example, ours, nbytes=desc.nbytes()["total"], seconds=ours_s)
+        res.metrics[key] = compare(example, ours, nbytes=desc.nbytes()["total"], seconds=ours_s,
+                                   oracle_structure=res.oracle["structure"])
 
     for i, method in enumerate(("quilting", "tsvq", "rpn")):
         step(method, 0.6 + 0.1 * i)
@@ -98,9 +107,11 @@ def run_texture(path: Path, size: int, seed: int, fast: bool = False,
         img = run_baseline(method, example, (size, size), seed=seed)
         seconds = time.perf_counter() - t0
         res.images[method] = img
-        res.metrics[method] = compare(example, img, nbytes=example_bytes, seconds=seconds)
+        res.metrics[method] = compare(example, img, nbytes=example_bytes, seconds=seconds,
+                                      oracle_structure=res.oracle["structure"])
     step("references", 0.9)
-    res.references = references(example, (size, size), seed=seed)
+    res.references = references(example, (size, size), seed=seed,
+                                oracle_structure=res.oracle["structure"])
     return res
 
 

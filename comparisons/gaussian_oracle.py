@@ -140,14 +140,53 @@ def gaussian_oracle(example: np.ndarray, size: tuple[int, int], seed: int = 0, *
     for c in range(pca.channels.shape[2]):
         values = pca.channels[..., c]
         z = gaussian_field(oracle_spectrum(values, smoothing), (width, height), rng)
-        if histogram:
-            target = np.sort(values.ravel())
-            ranks = np.argsort(np.argsort(z.ravel(), kind="stable"), kind="stable")
-            z = np.interp((ranks + 0.5) / ranks.size * target.size - 0.5,
-                          np.arange(target.size), target).reshape(z.shape)
-        out[..., c] = z
+        out[..., c] = _rank_map(z, values) if histogram else z
     rgb = recombine(out, pca.transform)
     return rgb[..., 0] if u.ndim == 2 else rgb
+
+
+def exact_histogram(image: np.ndarray, example: np.ndarray) -> np.ndarray:
+    """The image with each of the example's PCA channels given the example's histogram.
+
+    The image's colours are projected onto the example's decorrelated channels
+    (:func:`mi_gabor.analysis.color_pca.decorrelate`), each channel's values are replaced
+    rank for rank by the example channel's (what :func:`gaussian_oracle` does with
+    ``histogram=True``, and what the histogram map H approximates), and the channels go
+    back to RGB.
+
+    Parameters
+    ----------
+    image : ndarray, shape (h, w) or (h, w, 3)
+    example : ndarray, shape (H, W) or (H, W, 3)
+        The same number of channels.
+
+    Returns
+    -------
+    ndarray, the shape of ``image``, float64, not clipped
+    """
+    from mi_gabor.analysis.color_pca import decorrelate, recombine
+
+    u = np.asarray(example, dtype=np.float64)
+    z = np.asarray(image, dtype=np.float64)
+    if z.ndim != u.ndim or (z.ndim == 3 and z.shape[2] != u.shape[2]):
+        raise MiGaborError(f"image of shape {np.shape(image)} and example of shape "
+                           f"{np.shape(example)}: compare like with like.")
+    pca = decorrelate(u)
+    basis = pca.transform.matrix()
+    rgb = z[..., None] if z.ndim == 2 else z
+    channels = (rgb - np.asarray(pca.transform.mean)[:rgb.shape[2]]) @ basis[:rgb.shape[2]]
+    mapped = np.stack([_rank_map(channels[..., c], pca.channels[..., c])
+                       for c in range(channels.shape[2])], axis=-1)
+    out = recombine(mapped, pca.transform)
+    return out[..., 0] if z.ndim == 2 else out
+
+
+def _rank_map(z: np.ndarray, values: np.ndarray) -> np.ndarray:
+    """``z`` with its values replaced, rank for rank, by the quantiles of ``values``."""
+    target = np.sort(np.ravel(values))
+    ranks = np.argsort(np.argsort(z.ravel(), kind="stable"), kind="stable")
+    return np.interp((ranks + 0.5) / ranks.size * target.size - 0.5,
+                     np.arange(target.size), target).reshape(z.shape)
 
 
 def oracle_scores(example: np.ndarray, size: tuple[int, int], seeds: tuple[int, ...] = (0, 1, 2, 3),
@@ -182,3 +221,44 @@ def oracle_scores(example: np.ndarray, size: tuple[int, int], seeds: tuple[int, 
         tvs.append(spectrum_tv(example, z))
     return {"log_spectrum": float(np.mean(logs)), "spectrum_tv": float(np.mean(tvs)),
             "log_spectrum_seeds": logs, "spectrum_tv_seeds": tvs}
+
+
+#: Seeds and settings of the oracle that :func:`oracle_structure` measures: the model's
+#: family, H included (the periodogram smoothed as the analysis smooths it, the example's
+#: histogram per PCA channel).
+STRUCTURE_SEEDS = (0, 1, 2, 3)
+STRUCTURE_ORACLE = {"smoothing": SMOOTHING, "histogram": True}
+
+
+def oracle_structure(example: np.ndarray, size: tuple[int, int],
+                     seeds: tuple[int, ...] = STRUCTURE_SEEDS) -> dict[str, Any]:
+    """The Gaussian oracle's structure distance to its example: what ``structure_ratio``
+    divides by.
+
+    One realisation of :func:`gaussian_oracle` (``STRUCTURE_ORACLE``: smoothing 1.5
+    bins, the example's histogram) per seed, each scored by
+    :func:`mi_gabor.measure.structure_distance` against the example.
+
+    Parameters
+    ----------
+    example : ndarray, shape (H, W) or (H, W, 3)
+    size : tuple of int
+        ``(width, height)`` of each realisation: that of the images whose ratio is read
+        against it (the distance's estimation noise depends on the size).
+    seeds : tuple of int
+
+    Returns
+    -------
+    dict
+        ``structure`` (mean over the seeds), ``structure_std`` (their standard
+        deviation, ``ddof = 1``; 0 for one seed: the noise of one realisation) and
+        ``structure_seeds`` (the list).
+    """
+    from mi_gabor.measure import band_statistics, structure_distance
+
+    ref = band_statistics(example)
+    d = [structure_distance(ref, gaussian_oracle(example, size, s, **STRUCTURE_ORACLE))
+         for s in seeds]
+    return {"structure": float(np.mean(d)),
+            "structure_std": float(np.std(d, ddof=1)) if len(d) > 1 else 0.0,
+            "structure_seeds": d}

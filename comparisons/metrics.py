@@ -3,7 +3,9 @@
 A synthesized texture is a new realization of the example's process, so PSNR or SSIM
 against the example mean nothing. These metrics compare statistics instead: the power
 spectrum (estimated by Welch's method, compared in log scale and as radial and angular
-energy profiles), the per-channel value distributions (Wasserstein-1) and the mean
+energy profiles), the band statistics that a Gaussian field cannot match (the structure
+distance of :func:`mi_gabor.measure.structure_distance`, raw and as a ratio to the
+Gaussian oracle's), the per-channel value distributions (Wasserstein-1) and the mean
 colour (CIEDE2000); storage size and synthesis time are recorded alongside.
 
 Spectral figures are estimates: even a perfect spectrum measures above 0 on a finite
@@ -21,7 +23,13 @@ import warnings
 import numpy as np
 
 from mi_gabor.errors import MiGaborError
-from mi_gabor.measure import as_channels, check_pair, spectral_distances, wasserstein1
+from mi_gabor.measure import (
+    as_channels,
+    check_pair,
+    spectral_distances,
+    structure_distance,
+    wasserstein1,
+)
 
 from .fidelity import KEYS as FIDELITY_KEYS
 from .fidelity import fidelity_metrics
@@ -33,6 +41,8 @@ KEYS = (
     "radial_profile",
     "angular_profile",
     *FIDELITY_KEYS,
+    "structure",
+    "structure_ratio",
     "wasserstein1",
     "ciede2000",
     "bytes",
@@ -58,6 +68,7 @@ def compare(
     *,
     nbytes: int | None = None,
     seconds: float | None = None,
+    oracle_structure: float | None = None,
 ) -> dict[str, float]:
     """Every metric of a synthesized texture against its example.
 
@@ -72,6 +83,12 @@ def compare(
         example-based methods); recorded as given.
     seconds : float, optional
         Synthesis time; recorded as given.
+    oracle_structure : float, optional
+        The Gaussian oracle's structure distance on this example, the denominator of
+        ``structure_ratio``; default: measured here by
+        :func:`mi_gabor.comparisons.gaussian_oracle.oracle_structure` at the synthesized
+        image's size (4 realisations, about 0.2 CPU-s each at 256^2). Pass it to score
+        several images of one example against one estimate.
 
     Returns
     -------
@@ -79,7 +96,10 @@ def compare(
         ``log_spectrum`` (:func:`log_spectrum_distance`), ``radial_profile``,
         ``angular_profile``, the keys of :func:`mi_gabor.comparisons.fidelity.fidelity_metrics`
         (spectrum TV, radial frequency ratio, anisotropy and orientation differences,
-        verbatim-copy and out-of-gamut fractions), ``wasserstein1`` (mean over channels) and
+        verbatim-copy and out-of-gamut fractions), ``structure``
+        (:func:`mi_gabor.measure.structure_distance`) and ``structure_ratio`` (over the
+        oracle's: 1 is the Gaussian oracle, 0 identical band statistics), ``wasserstein1``
+        (mean over channels) and
         ``wasserstein1_ch0``... (per channel), ``ciede2000``, ``bytes`` and ``seconds``
         (NaN when not given). Distances: 0 for identical images, larger is worse.
 
@@ -92,6 +112,14 @@ def compare(
     w1 = wasserstein1(A, B)
     out = spectral_distances(A, B)
     out.update(fidelity_metrics(A, B))
+    out["structure"] = structure_distance(example, synthesized)
+    if oracle_structure is None:
+        from .gaussian_oracle import oracle_structure as measure_oracle
+
+        gray = A[..., 0] if A.shape[2] == 1 else A
+        oracle_structure = measure_oracle(gray, (B.shape[1], B.shape[0]))["structure"]
+    out["structure_ratio"] = (out["structure"] / oracle_structure if oracle_structure > 0
+                              else float("nan"))
     out["wasserstein1"] = float(w1.mean())
     out.update({f"wasserstein1_ch{k}": float(v) for k, v in enumerate(w1)})
     out["ciede2000"] = ciede2000(A, B)
@@ -101,7 +129,8 @@ def compare(
 
 
 def references(
-    example: np.ndarray, size: tuple[int, int], seed: int = 0
+    example: np.ndarray, size: tuple[int, int], seed: int = 0,
+    oracle_structure: float | None = None,
 ) -> dict[str, dict[str, float]]:
     """What the metrics give for a perfect spectrum and for no spectrum at all.
 
@@ -112,6 +141,8 @@ def references(
         ``(width, height)`` of the synthesized textures that will be compared.
     seed : int
         Seed of the random textures.
+    oracle_structure : float, optional
+        As :func:`compare`'s (the pair's ratio is read against the example's oracle too).
 
     Returns
     -------
@@ -132,10 +163,14 @@ def references(
     white = A.reshape(-1, A.shape[2])[pick].reshape(height, width, A.shape[2])
     if gray:
         white = white[..., 0]
+    if oracle_structure is None:
+        from .gaussian_oracle import oracle_structure as measure_oracle
+
+        oracle_structure = measure_oracle(example, size)["structure"]
     refs = {
-        "rpn": compare(example, rpn0),
-        "rpn_pair": compare(rpn0, rpn1),
-        "white_noise": compare(example, white),
+        "rpn": compare(example, rpn0, oracle_structure=oracle_structure),
+        "rpn_pair": compare(rpn0, rpn1, oracle_structure=oracle_structure),
+        "white_noise": compare(example, white, oracle_structure=oracle_structure),
     }
     for r in refs.values():
         del r["bytes"], r["seconds"]

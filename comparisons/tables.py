@@ -37,6 +37,8 @@ COLUMNS = [
     ("radial_frequency_ratio", "radial freq. ratio", "{:.2f}"),
     ("anisotropy_difference", "Δ anisotropy", "{:+.3f}"),
     ("orientation_difference_deg", "Δ orientation °", "{:.1f}"),
+    ("structure", "structure", "{:.3f}"),
+    ("structure_ratio", "structure ratio", "{:.2f}"),
     ("verbatim_fraction", "copied 8x8", "{:.0%}"),
     ("out_of_gamut_fraction", "out of gamut", "{:.1%}"),
     ("wasserstein1", "W1", "{:.4f}"),
@@ -125,7 +127,13 @@ def write_tables(results: list[Any], out: str | Path) -> None:
 METRICS_NOTE = (
     "Spectral distances compare Welch power spectra (log10: decades); "
     "W1 is the mean per-channel Wasserstein-1 distance of pixel values on [0, 1]; ΔE00 "
-    "is CIEDE2000 between mean colours; bytes are what each method must store (the "
+    "is CIEDE2000 between mean colours; structure is the distance of the band statistics "
+    "a Gaussian field cannot match (kurtosis and magnitude spread of oriented band-pass "
+    "responses of the luminance, their correlations across scales and orientations), and "
+    "structure ratio the same over the example's Gaussian oracle's (a Gaussian field with "
+    "the example's smoothed spectrum and histogram, mean of 4 seeds): 1 is the best a "
+    "Gaussian model can expect, 0 the example's statistics; bytes are what each method "
+    "must store (the "
     "example for quilting, TSVQ and random phase; the descriptor for ours); seconds "
     "are synthesis times (ours excludes the one-time analysis)."
 )

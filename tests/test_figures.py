@@ -94,11 +94,13 @@ def test_baseline_and_metrics_commands(tmp_path, capsys):
         raise ValueError(f"{name} is not JSON")
 
     m = json.loads(capsys.readouterr().out, parse_constant=strict)
-    for key in ("log_spectrum", "radial_profile", "angular_profile", "wasserstein1", "ciede2000"):
+    for key in ("log_spectrum", "radial_profile", "angular_profile", "wasserstein1", "ciede2000",
+                "structure", "structure_ratio"):
         assert key in m and m[key] >= 0
     assert main(["metrics", str(ex), str(ex), "--json"]) == 0
     same = json.loads(capsys.readouterr().out)
     assert same["log_spectrum"] == pytest.approx(0, abs=1e-9)
+    assert same["structure"] == same["structure_ratio"] == 0.0
 
 
 def test_comparison_errors_are_one_line(tmp_path, capsys):

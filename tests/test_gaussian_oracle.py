@@ -8,11 +8,14 @@ import pytest
 
 from mi_gabor.analysis.color_pca import decorrelate
 from mi_gabor.comparisons.gaussian_oracle import (
+    exact_histogram,
     gaussian_field,
     gaussian_oracle,
     oracle_scores,
     oracle_spectrum,
+    oracle_structure,
 )
+from mi_gabor.comparisons.random_phase import random_phase_noise
 from mi_gabor.errors import MiGaborError
 from mi_gabor.measure import frequency_grid, periodic_component
 
@@ -133,6 +136,38 @@ def test_scores_over_seeds():
     white = np.clip(0.5 + 0.1 * np.random.default_rng(0).standard_normal((96, 96, 3)), 0, 1)
     from mi_gabor.measure import spectral_distances
     assert r["log_spectrum"] < 0.5 * spectral_distances(ex, white)["log_spectrum"]
+
+
+def test_exact_histogram_gives_the_examples_pca_histograms():
+    ex = _colour_example()
+    img = random_phase_noise(ex, (80, 72), seed=1)
+    out = exact_histogram(img, ex)
+    assert out.shape == img.shape
+    pca = decorrelate(ex)
+    mine = (out - np.asarray(pca.transform.mean)) @ pca.transform.matrix()
+    for c in range(3):  # the quantiles of the example's channel, on more pixels
+        q = np.linspace(0.02, 0.98, 25)
+        np.testing.assert_allclose(np.quantile(mine[..., c], q),
+                                   np.quantile(pca.channels[..., c], q), atol=5e-3)
+    # Rank order is kept: the map is monotone per channel.
+    first = (img - np.asarray(pca.transform.mean)) @ pca.transform.matrix()[:, 0]
+    order = np.argsort(first.ravel())
+    assert np.all(np.diff(mine[..., 0].ravel()[order]) >= -1e-12)
+    gray = exact_histogram(img[..., 0], ex[..., 0])
+    np.testing.assert_allclose(np.quantile(gray, q), np.quantile(ex[..., 0], q), atol=5e-3)
+    with pytest.raises(MiGaborError, match="like with like"):
+        exact_histogram(img, ex[..., 0])
+
+
+def test_oracle_structure_over_seeds():
+    ex = _colour_example()
+    r = oracle_structure(ex, (96, 96), seeds=(0, 1, 2))
+    assert len(r["structure_seeds"]) == 3
+    assert r["structure"] == pytest.approx(np.mean(r["structure_seeds"]))
+    assert r["structure_std"] == pytest.approx(np.std(r["structure_seeds"], ddof=1))
+    # The example is itself a Gaussian field (through a clip): its oracle is near it.
+    assert 0 < r["structure"] < 0.1
+    assert oracle_structure(ex, (96, 96), seeds=(0,))["structure_std"] == 0.0
 
 
 @pytest.mark.parametrize("kwargs, match", [

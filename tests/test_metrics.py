@@ -22,7 +22,8 @@ from mi_gabor.measure import (
     welch_spectrum,
 )
 
-DISTANCES = ("log_spectrum", "radial_profile", "angular_profile", "wasserstein1", "ciede2000")
+DISTANCES = ("log_spectrum", "radial_profile", "angular_profile", "structure", "structure_ratio",
+             "wasserstein1", "ciede2000")
 
 
 def _oriented(shape, f0, theta, bw, seed, channels=0) -> np.ndarray:
@@ -77,6 +78,20 @@ def test_floor_below_ceiling(texture):
     # ...while its value histogram is the example's.
     assert white["wasserstein1"] < 0.01
     assert "bytes" not in rpn
+
+
+def test_structure_ratio_reads_against_the_gaussian_oracle(texture):
+    """A Gaussian field scores about the oracle's 1; spots with its spectrum far above."""
+    rpn = random_phase_noise(texture, (160, 160), seed=3)
+    m = compare(texture, rpn)
+    assert 0.5 < m["structure_ratio"] < 2.0
+    spots = np.zeros((160, 160, 3))
+    rng = np.random.default_rng(0)
+    spots[rng.integers(0, 160, 40), rng.integers(0, 160, 40)] = 1.0
+    spots = 0.3 + gaussian_filter(spots, (2.0, 2.0, 0))
+    assert compare(texture, spots)["structure_ratio"] > 3.0
+    given = compare(texture, rpn, oracle_structure=2 * m["structure"])
+    assert given["structure_ratio"] == pytest.approx(0.5)
 
 
 def test_rotated_texture_scores_worse_on_orientation(texture):

@@ -354,6 +354,11 @@ def cmd_bench(args: argparse.Namespace) -> None:
 
         run_bench_fidelity(as_json=args.json)
         return
+    if args.structure:
+        from .bench_structure import run_bench_structure
+
+        run_bench_structure(as_json=args.json)
+        return
     if args.filtering:
         from .bench_filtering import run_bench_filtering
 
@@ -748,6 +753,11 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--fidelity", action="store_true",
                    help="the analysis's fidelity targets on every bundled example at 256^2: "
                         "spectral, paper and sampled methods against random phase (a few minutes)")
+    s.add_argument("--structure", action="store_true",
+                   help="structure distance and ratio (band statistics against the Gaussian "
+                        "oracle) of random phase, the oracle, ours, sampled, TSVQ and quilting "
+                        "on the bundled examples and 5 unseen crops, 256^2, seeds 0-3 "
+                        "(about 10 minutes)")
     s.add_argument("--filtering", action="store_true",
                    help="footprint filtering figures instead (plane and solid, 512^2, minutes)")
     s.add_argument("--memory", action="store_true",
@@ -772,7 +782,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--seed", type=_seed, default=0, help="random seed, integer in [0, 2^32)")
     s.set_defaults(func=cmd_baseline)
 
-    s = command("metrics", "texture metrics of a synthesized image against its example")
+    s = command("metrics", "texture metrics of a synthesized image against its example "
+                          "(spectra, structure, histograms, colour)")
     s.add_argument("example", help="example image")
     s.add_argument("synthesized", help="synthesized image to score")
     s.add_argument("--json", action="store_true", help="print the metrics as JSON")
