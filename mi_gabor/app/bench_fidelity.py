@@ -20,6 +20,16 @@ Gaussian field with the example's exact spectrum), with the metrics of
 - analysis CPU seconds per example (``time.process_time``, this process; the first
   analysis also pays the evaluator's compilation).
 
+Structure (issue 17): every method's ``structure`` distance and ``structure_ratio``
+(:func:`mi_gabor.measure.structure_distance`, over the Gaussian oracle's mean distance
+on the example, ``oracle_structure``: seeds ``ORACLE_SEEDS``, with their spread); for
+``spectral`` also the mean over those seeds (``spectral_seeds``) and for image quilting
+(``quilting_structure``, the same seeds: quilting copies, so it shows what is reachable).
+The structure targets (``targets["structure"]``, for ``spectral``'s seed means): median
+ratio <= ``STRUCTURE_MEDIAN``; on each example where the oracle is measurably off (its
+distance at least ``OFF`` times quilting's) ratio <= ``STRUCTURE_OFF``; elsewhere no
+worse than the oracle (ratio <= 1 plus twice the standard error of the oracle's mean).
+
 Beside random phase, the stationary Gaussian oracle
 (:mod:`mi_gabor.comparisons.gaussian_oracle`): the best any stationary model of the
 analysis's family (independent PCA channels with a smooth expected spectrum, through a
@@ -55,6 +65,12 @@ def impulse_pairs(descriptor: Any, dim: int = 2) -> int:
                if c.spectrum is not None]
     return round(sum(pairs_per_lookup(n, dim) for n in counts))
 
+#: Structure targets: the median ratio, the ratio where the oracle is measurably off (its
+#: distance >= OFF x quilting's).
+STRUCTURE_MEDIAN = 0.5
+STRUCTURE_OFF = 0.6
+OFF = 2.0
+
 #: Seeds of the oracle's (and random phase's) realisations, averaged.
 ORACLE_SEEDS = (0, 1, 2, 3)
 #: The oracles scored: the periodogram smoothed as the analysis smooths it (1.5 bins)
@@ -73,6 +89,7 @@ def measure_texture(name: str, size: int = 256, seed: int = 0) -> dict[str, Any]
     """Both methods and random phase on one bundled example."""
     from mi_gabor import scenes
     from mi_gabor.analysis import analyze
+    from mi_gabor.comparisons.gaussian_oracle import oracle_structure
     from mi_gabor.comparisons.metrics import compare
     from mi_gabor.comparisons.random_phase import random_phase_noise
     from mi_gabor.image_io import read_image
@@ -80,6 +97,8 @@ def measure_texture(name: str, size: int = 256, seed: int = 0) -> dict[str, Any]
 
     example = read_image(scenes.example(name), min_size=16)
     row: dict[str, Any] = {"name": name, "size": list(example.shape[:2])}
+    row["oracle_structure"] = oracle_structure(example, (size, size), ORACLE_SEEDS)
+    ref = row["oracle_structure"]["structure"]
     for method in METHODS:
         t0 = time.process_time()
         desc = analyze(example, method=method, seed=seed, name=name)
@@ -87,7 +106,7 @@ def measure_texture(name: str, size: int = 256, seed: int = 0) -> dict[str, Any]
         img = np.clip(synthesize(desc, size, size, seed=seed), 0.0, 1.0)
         if example.ndim == 2:
             img = img[..., 0]
-        m = compare(example, img, nbytes=desc.nbytes()["total"])
+        m = compare(example, img, nbytes=desc.nbytes()["total"], oracle_structure=ref)
         m["analysis_cpu_s"] = cpu
         m["impulse_pairs"] = impulse_pairs(desc)
         m["noises"] = desc.n_noises()
@@ -96,7 +115,9 @@ def measure_texture(name: str, size: int = 256, seed: int = 0) -> dict[str, Any]
             row[method + "_seeds"] = _seed_scores(
                 example, [np.clip(synthesize(desc, size, size, seed=s), 0.0, 1.0)
                           for s in ORACLE_SEEDS])
-    row["rpn"] = compare(example, random_phase_noise(example, (size, size), seed=seed))
+    row["rpn"] = compare(example, random_phase_noise(example, (size, size), seed=seed),
+                         oracle_structure=ref)
+    row["quilting_structure"] = _quilting_structure(example, size)
     row.update(oracle_rows(example, size))
     return row
 
@@ -113,16 +134,49 @@ def oracle_rows(example: np.ndarray, size: int = 256,
     return out
 
 
+def _quilting_structure(example: np.ndarray, size: int,
+                        seeds: tuple[int, ...] = ORACLE_SEEDS) -> float:
+    """Image quilting's mean structure distance over ``seeds``."""
+    from mi_gabor.comparisons.baselines import run_baseline
+    from mi_gabor.measure import band_statistics, structure_distance
+
+    ref = band_statistics(example)
+    return float(np.mean([structure_distance(ref, run_baseline("quilting", example,
+                                                                (size, size), seed=s))
+                          for s in seeds]))
+
+
+def structure_targets(rows: list[dict[str, Any]], key: str = "spectral_seeds"
+                      ) -> dict[str, Any]:
+    """Issue 17's structure targets for the seed means under ``key``."""
+    per, off = {}, []
+    for r in rows:
+        o = r["oracle_structure"]
+        ratio = r[key]["structure"] / o["structure"]
+        sem = o["structure_std"] / np.sqrt(len(o["structure_seeds"])) / o["structure"]
+        is_off = o["structure"] >= OFF * r["quilting_structure"]
+        off += [r["name"]] if is_off else []
+        per[r["name"]] = {"ratio": ratio, "oracle_off": is_off,
+                          "met": ratio <= (STRUCTURE_OFF if is_off else 1.0 + 2.0 * sem)}
+    median = statistics.median(p["ratio"] for p in per.values())
+    return {"median_ratio": median, "median_met": median <= STRUCTURE_MEDIAN,
+            "oracle_off": off, "per_texture": per,
+            "met": median <= STRUCTURE_MEDIAN and all(p["met"] for p in per.values())}
+
+
 def _seed_scores(example: np.ndarray, images: list[np.ndarray]) -> dict[str, float]:
-    """Mean log-spectrum distance and TV of several realisations to the example."""
+    """Mean log-spectrum distance, TV and structure distance of several realisations to
+    the example."""
     from mi_gabor.comparisons.fidelity import spectrum_tv
-    from mi_gabor.measure import spectral_distances
+    from mi_gabor.measure import band_statistics, spectral_distances, structure_distance
 
     if example.ndim == 2:
         images = [z[..., 0] if z.ndim == 3 else z for z in images]
+    ref = band_statistics(example)
     return {"log_spectrum": float(np.mean([spectral_distances(example, z)["log_spectrum"]
                                            for z in images])),
-            "spectrum_tv": float(np.mean([spectrum_tv(example, z) for z in images]))}
+            "spectrum_tv": float(np.mean([spectrum_tv(example, z) for z in images])),
+            "structure": float(np.mean([structure_distance(ref, z) for z in images]))}
 
 
 def targets(rows: list[dict[str, Any]], figure3: tuple[str, ...],
@@ -163,6 +217,8 @@ def targets(rows: list[dict[str, Any]], figure3: tuple[str, ...],
         "ceilings": ceilings,
         "figure3_at_or_below_rpn": {"textures": at_or_below, "met": len(at_or_below) >= 4},
         "per_texture": per,
+        **({"structure": structure_targets(rows, method + "_seeds")}
+           if all(method + "_seeds" in r for r in rows) else {}),
     }
 
 
@@ -196,6 +252,7 @@ def _print(result: dict[str, Any], figure3: tuple[str, ...]) -> None:
             ("anisotropy_difference", "dAn", "{:+.3f}"),
             ("orientation_difference_deg", "dOr", "{:.1f}"),
             ("out_of_gamut_fraction", "gamut", "{:.3f}"), ("verbatim_fraction", "copy", "{:.2f}"),
+            ("structure", "struct", "{:.3f}"), ("structure_ratio", "sRatio", "{:.2f}"),
             ("wasserstein1", "W1", "{:.4f}"), ("ciede2000", "dE00", "{:.2f}")]
     print(f"fidelity at {result['size']}^2, seed {result['seed']} "
           "(ours = spectral, paper = --method paper, rpn = random phase)")
@@ -229,6 +286,17 @@ def _print(result: dict[str, Any], figure3: tuple[str, ...]) -> None:
     for method in METHODS[1:]:
         meds = [statistics.median(r[method][m] for r in result["rows"]) for m in key.values()]
         print(f"--method {method}: median log spectrum {meds[0]:.3f}, median TV {meds[1]:.3f}")
+    st = t["structure"]
+    print(f"structure (issue 17), spectral, means of seeds {list(ORACLE_SEEDS)}: median ratio "
+          f"{st['median_ratio']:.2f} (target <= {STRUCTURE_MEDIAN}): "
+          f"{'met' if st['median_met'] else 'NOT met'}; oracle measurably off (>= {OFF:g}x "
+          f"quilting's) on {', '.join(st['oracle_off']) or 'none'}")
+    print(f"{'':14s} {'ratio':>6s} {'oracle':>7s} {'+-sd':>6s} {'quilting':>8s} {'off':>4s} met")
+    for r in result["rows"]:
+        p, o = st["per_texture"][r["name"]], r["oracle_structure"]
+        print(f"{r['name']:14s} {p['ratio']:6.2f} {o['structure']:7.3f} "
+              f"{o['structure_std']:6.3f} {r['quilting_structure']:8.3f} "
+              f"{'yes' if p['oracle_off'] else '':>4s} {'yes' if p['met'] else 'NO'}")
     f3 = t["figure3_at_or_below_rpn"]
     print(f"Figure 3 textures at or below random phase on log spectrum: "
           f"{len(f3['textures'])} of 6 {f3['textures']} (target >= 4): "
