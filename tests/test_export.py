@@ -5,6 +5,8 @@ The values themselves are checked in Chromium (test_export_webgl.py) and in Blen
 
 from __future__ import annotations
 
+import dataclasses
+import re
 from dataclasses import dataclass
 
 import numpy as np
@@ -16,8 +18,10 @@ from mi_gabor.app.cli import main
 from mi_gabor.descriptor import Channel, Descriptor
 from mi_gabor.errors import MiGaborError
 from mi_gabor.export.lang import LANGUAGES
-from mi_gabor.spectral_table import SpectralTable, half_plane_shape
+from mi_gabor.spectral_table import SpectralTable, alias_words, half_plane_shape
+from mi_gabor.texture import synthesize
 
+from .export_data import filtered_reference, sampled_burlap
 from .helpers import rgb_descriptor
 
 OSL = LANGUAGES["osl"]
@@ -73,11 +77,59 @@ def test_every_domain_exports_to_both_languages(domain):
 
 
 def _sampled(d: Descriptor) -> Descriptor:
-    p = np.ones(half_plane_shape(8))
-    t = SpectralTable.from_probabilities(p, 0.2, 0.1, 4)
+    """``d`` with a sampled-frequency noise added to channel 0 (a 5 x 8 table, 37 bins
+    drawn, 3 empty)."""
+    p = np.linspace(0.0, 1.0, 40).reshape(half_plane_shape(8)) ** 2
+    p[0, :3] = 0.0
+    t = SpectralTable.from_probabilities(p, 0.2, 0.1, 4, exponent=0.5)
     ch = d.channels[0]
     return d.replace(channels=(Channel(ch.noises, ch.cosines, ch.histogram, t),
                                *d.channels[1:]))
+
+
+@pytest.mark.parametrize("domain", ["uv", "solid", "solid_time"])
+def test_a_sampled_noise_exports_with_its_table(domain):
+    d = _sampled(rgb_descriptor())
+    dim = {"uv": 2, "solid": 3, "solid_time": 4}[domain]
+    opts = export.Options(name="tex", domain=domain)
+    g, o = export.glsl(d, opts), export.osl(d, opts)
+    # GLSL reads the table from the texture it declares; OSL carries it as constant arrays.
+    assert f"float tex_sampled0_{dim}(" in g and "uniform highp sampler2D tex_tables;" in g
+    assert ("float tex_sampled0_2f(" in g) == (domain == "uv")
+    words = alias_words(d.channels[0].spectrum.sampling()[0])
+    arrays = re.search(r"int tex_sw0\[(\d+)\] = \{([^}]*)\}", o)
+    assert arrays and int(arrays[1]) == 40
+    assert [int(w) for w in arrays[2].split(",")] == words
+    assert "shader tex(" in o and "uint" not in o and "0x" not in o
+
+
+def test_the_table_texture_holds_each_bins_draw():
+    d = _sampled(rgb_descriptor())
+    opts = export.Options(name="tex")
+    tex = export.table_texture(d, opts)
+    prefilter_rows = 63 * d.n_channels
+    assert tex.shape == (prefilter_rows + 1, export.shader.TABLE_WIDTH, 4)
+    q, amp = d.channels[0].spectrum.sampling()
+    words = np.asarray(alias_words(q))
+    bins = tex[prefilter_rows, :40]
+    assert np.array_equal(bins[:, 0], words & 0xFFFF)  # the coin's threshold
+    assert np.array_equal(bins[:, 1], words >> 16)  # the alias
+    assert np.array_equal(bins[:, 2], amp.ravel().astype(np.float32))
+    assert not tex[prefilter_rows, 40:].any()
+    # The shader reads channel 0's bins from that row.
+    assert f"{prefilter_rows} + int(b / 254u)" in export.glsl(d, opts)
+
+
+def test_a_channels_pieces_are_summed_in_the_evaluators_order():
+    # Gabor noises, the sampled noise, then the cosines (kinds.channel_layers): float32
+    # sums in another order round otherwise.
+    d = _sampled(rgb_descriptor())
+    assert d.channels[0].noises and d.channels[0].cosines
+    for text in (export.glsl(d, export.Options(name="t")), export.osl(d, export.Options(name="t"))):
+        body = text[text.index("float t_sum0("):]
+        body = body[: body.index("return v;")]
+        at = [body.index(f"// {what}") for what in ("gabor noise 0", "sampled noise", "cosine 0")]
+        assert at == sorted(at)
 
 
 @dataclass(frozen=True)
@@ -85,11 +137,16 @@ class _ChannelWithPhasor(Channel):
     phasor: tuple = ()
 
 
-def test_a_kind_without_a_piece_is_refused_by_name():
+def test_a_kind_without_a_piece_is_refused_by_name(monkeypatch):
     d = _sampled(rgb_descriptor())
-    for make in (export.glsl, export.osl):
-        with pytest.raises(MiGaborError, match=r"channel 0 has noise kind 'sampled'"):
-            make(d, export.Options(), "x.json")
+    kind = export.KINDS["sampled"]
+    monkeypatch.setitem(export.KINDS, "sampled", dataclasses.replace(
+        kind, point={"glsl": kind.point["glsl"]}, missing={"osl": "no reason"}))
+    export.glsl(d, export.Options(), "x.json")
+    with pytest.raises(MiGaborError, match=r"^x\.json: channel 0 has noise kind 'sampled' "
+                                           r"\(a sampled-frequency noise, .*\), which has no "
+                                           r"OSL export \(no reason\)\.$"):
+        export.osl(d, export.Options(), "x.json")
     plain = rgb_descriptor()
     ch = plain.channels[1]
     odd = plain.replace(channels=(plain.channels[0], _ChannelWithPhasor(
@@ -123,9 +180,6 @@ def test_the_page_says_when_the_example_is_absent(tmp_path):
 
 @pytest.mark.parametrize(("args", "words"), [
     (["export", "{tmp}/none.json", "--glsl", "{tmp}/o.glsl"], ["none.json", "no such"]),
-    (["export", "{sampled}", "--glsl", "{tmp}/o.glsl"], ["noise kind 'sampled'"]),
-    (["export", "{sampled}", "--osl", "{tmp}/o.osl", "--html", "{tmp}/o.html"],
-     ["noise kind 'sampled'"]),
     (["export", "{desc}", "--glsl", "{tmp}/nodir/o.glsl"], ["nodir", "does not exist"]),
     (["export", "{desc}", "--osl", "{tmp}/o.txt"], ["o.txt", ".osl"]),
     (["export", "{desc}", "--glsl", "/proc/o.glsl"], ["/proc/o.glsl", "write"]),
@@ -138,9 +192,7 @@ def test_the_page_says_when_the_example_is_absent(tmp_path):
 def test_export_errors_are_one_sentence_and_write_nothing(tmp_path, capsys, args, words):
     desc = tmp_path / "d.json"
     rgb_descriptor().save(desc)
-    sampled = tmp_path / "s.json"
-    _sampled(rgb_descriptor()).save(sampled)
-    argv = [a.format(tmp=tmp_path, desc=desc, sampled=sampled) for a in args]
+    argv = [a.format(tmp=tmp_path, desc=desc) for a in args]
     before = set(tmp_path.iterdir())
     assert main(argv) == 1
     err = capsys.readouterr().err.strip()
@@ -184,3 +236,22 @@ def test_a_format_4_layer_is_refused_by_its_kind_name(tmp_path):
         with pytest.raises(MiGaborError, match=r"^x\.json: channel 2 has noise kind 'phasor', "
                                                r"which the exporter does not know"):
             make(odd, export.Options(), "x.json")
+
+
+def test_the_filtered_reference_is_synth_for_gabor_noises():
+    # What test_export_webgl.py checks the filtered GLSL against: synth --zoom's grid and
+    # footprint, the axes as Dr.Jit arrays (the plugin's); the same as synth there.
+    d = Descriptor.load(bundled.descriptor("burlap"))
+    ref = synthesize(d, 24, 24, offset=(3.25, -7.5), zoom=0.3, filter="gabor")
+    assert np.abs(filtered_reference(d, 24, (3.25, -7.5), 0.3) - ref).max() < 1e-6
+
+
+@pytest.mark.xfail(strict=True, reason="filtering.covariance sums footprint axes given as "
+                   "Python floats wrongly (each axis overwrites the last: synth's isotropic "
+                   "footprint becomes a vertical one), so synth --zoom filters a sampled noise "
+                   "otherwise than the plugin; when this passes, compare the filtered GLSL "
+                   "with synthesize directly")
+def test_synth_zoom_filters_a_sampled_noise_as_the_plugin_does():
+    d = sampled_burlap()
+    ref = synthesize(d, 24, 24, offset=(3.25, -7.5), zoom=0.3, filter="gabor")
+    assert np.abs(filtered_reference(d, 24, (3.25, -7.5), 0.3) - ref).max() < 1e-6

@@ -35,10 +35,10 @@ def _glsl_frame(browser, d: Descriptor, filtered: bool, repeats: int) -> tuple[f
                 "o = vec4(tex_filtered_encoded(X, u_a0, u_a1, var), 1.0);")
         a0, a1 = zoom_footprint(FILTER_ZOOM)
         uniforms = {"u_zoom": FILTER_ZOOM, "u_a0": a0, "u_a1": a1}
-        table = export.prefilter_texture(d, opts)
     else:
         main = "o = vec4(tex_encoded(gl_FragCoord.xy / u_zoom), 1.0);"
-        uniforms, table = {"u_zoom": ZOOM}, None
+        uniforms = {"u_zoom": ZOOM}
+    table = export.table_texture(d, opts)  # read by the filtered and the sampled kinds
     frag = (f"#version 300 es\n{src}\nuniform float u_zoom; uniform vec2 u_a0, u_a1;\n"
             f"out vec4 o;\nvoid main() {{\n{main}\n}}\n")
     _, timing = browser.render(frag, SIZE, SIZE, table=table, table_name="tex_tables",

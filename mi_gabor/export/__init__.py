@@ -9,8 +9,8 @@ registered in :data:`.kinds.KINDS`.
 
 from __future__ import annotations
 
-from . import cosines, gabor, sampled  # noqa: F401  (register the kinds, in this order)
+from . import cosines, gabor, sampled  # noqa: F401  (register the kinds)
 from .kinds import KINDS
-from .shader import Options, glsl, identifier, osl, prefilter_texture
+from .shader import Options, glsl, identifier, osl, table_texture
 
-__all__ = ["KINDS", "Options", "glsl", "identifier", "osl", "prefilter_texture"]
+__all__ = ["KINDS", "Options", "glsl", "identifier", "osl", "table_texture"]

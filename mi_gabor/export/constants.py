@@ -7,7 +7,9 @@ from :func:`mi_gabor.noise.hash_u32` and :func:`mi_gabor.noise.mix_u32` themselv
 recording stand-in for a UInt32 array, :class:`_Word`); the per-noise values (rotation
 cosines, unit-variance factors, sub-cell sides, seeds, filtering constants) are the rows
 that the evaluator's Gabor layer (:class:`mi_gabor.kinds.gabor.GaborLayer`) computes in
-Dr.Jit for its filtered path, and the prefiltered H tables the arrays that
+Dr.Jit for its filtered path; a sampled-frequency noise's table, seed and constants are
+those of its :class:`mi_gabor.kinds.sampled.SampledLayer` and of the evaluator's own
+sampler objects; the prefiltered H tables are the arrays that
 :class:`mi_gabor.texture.ProceduralTexture` builds.
 """
 
@@ -23,6 +25,7 @@ from .. import filtering as _filtering
 from .. import noise as _noise
 from .. import texture as _texture
 from ..kinds import gabor as _gabor
+from ..kinds import sampled as _sampled
 from .lang import Language
 
 LCG_MUL = _noise.LCG_MUL
@@ -136,6 +139,90 @@ def noise_values(tex: _texture.ProceduralTexture, channel: int, dim: int) -> lis
         row["seed"] = int(table[k : k + 1, ROW_FIELDS.index("seed")].view(np.uint32)[0])
         out.append(NoiseValues(k, bool(layer.zero_frequency[k]), int(layer.counts[k]), row))
     return out
+
+
+@dataclass(frozen=True)
+class SampledValues:
+    """A channel's sampled-frequency noise as the evaluator computes it for points of
+    ``dim`` coordinates (:class:`mi_gabor.kinds.sampled.SampledLayer`; float32 values).
+
+    Attributes
+    ----------
+    words : ndarray of uint32, shape (n,)
+        The alias table, ``(alias << 16) | threshold`` per bin
+        (:func:`mi_gabor.spectral_table.alias_words`).
+    amplitudes : ndarray of float32, shape (n,)
+        Each bin's amplitude.
+    representatives : tuple of three float32 ndarrays
+        ``(fx, fy, mass)`` of :func:`mi_gabor.spectral_table.representatives` (the
+        filtered path's kept-variance estimate).
+    seed : int
+    impulses_per_cell : int
+    bandwidth, side, inv_side : float
+        ``a``, the sub-cell side (:func:`mi_gabor.noise.sub_cell_side`) and its reciprocal.
+    norm : float
+        The weight times the unit-variance factor.
+    weight2 : float
+        The weight squared (what the filtered path removes at most).
+    draw_scale, columns, half, step : float
+        :class:`~mi_gabor.kinds.sampled.TableSampler`'s: ``n / 2^24`` (a 24-bit word to
+        a bin), the table's columns, the column of frequency 0, cycles per pixel per bin.
+    c0, c0_squared, e_scale, trunc_r2 : float
+        Filtered path (2D): ``1 / (2 pi a^2)`` and its square
+        (:func:`mi_gabor.filtering.kernel_constants`), ``2 pi / a^2``
+        (:class:`~mi_gabor.kinds.sampled.FilteredSampler`), the squared truncation radius.
+    """
+
+    words: np.ndarray
+    amplitudes: np.ndarray
+    representatives: tuple[np.ndarray, np.ndarray, np.ndarray]
+    seed: int
+    impulses_per_cell: int
+    bandwidth: float
+    side: float
+    inv_side: float
+    norm: float
+    weight2: float
+    draw_scale: float
+    columns: int
+    half: float
+    step: float
+    c0: float
+    c0_squared: float
+    e_scale: float
+    trunc_r2: float
+
+
+def sampled_values(tex: _texture.ProceduralTexture, channel: int, dim: int) -> SampledValues:
+    """The sampled-frequency noise of one channel (the channel must have one)."""
+    import drjit as dr
+    import drjit.llvm.ad as m
+
+    layer = next(x for x in tex.layers(dr.JitBackend.LLVM)[channel] if x.kind == "sampled")
+    t = layer.table
+    a = m.Float(t.bandwidth)
+    side, inv_side = _noise.sub_cell_side(a, dim)
+    sampler = _sampled.TableSampler(layer.words, layer.amplitudes, t.side, m.Float, dim)
+    filtered = _sampled.FilteredSampler(sampler, [m.Float(0.0)] * 3, a, 2)
+    k = _filtering.kernel_constants(a, None, 2)
+
+    def one(x: Any) -> float:
+        return float(np.asarray(x, dtype=np.float32).ravel()[0])
+
+    return SampledValues(
+        words=np.asarray(layer.words, dtype=np.uint32),
+        amplitudes=np.asarray(layer.amplitudes, dtype=np.float32),
+        representatives=tuple(np.asarray(r, dtype=np.float32) for r in layer.representatives),
+        seed=int(layer.seed), impulses_per_cell=int(t.impulses_per_cell),
+        bandwidth=one(a), side=one(side), inv_side=one(inv_side),
+        # SampledLayer's factor, computed as it does (float64, rounded once)
+        norm=float(np.float32(t.weight * _sampled.unit_variance_scale(
+            t.bandwidth, t.impulses_per_cell, dim))),
+        weight2=float(np.float32(t.weight * t.weight)),
+        draw_scale=float(np.float32(sampler.n / 16777216.0)), columns=int(sampler.cols),
+        half=sampler.half, step=float(np.float32(sampler.step)),
+        c0=one(filtered.c0), c0_squared=one(k.c0_pow), e_scale=one(filtered.e_scale),
+        trunc_r2=one(k.trunc_r2))
 
 
 @dataclass(frozen=True)

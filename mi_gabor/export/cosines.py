@@ -46,6 +46,7 @@ register(Kind(
     field="cosines",
     describe="cosine waves",
     point={"glsl": point, "osl": point},
-    filtered={"glsl": filtered, "osl": filtered},
+    filtered={"glsl": filtered},  # the OSL export is point-sampled
     present=lambda ch: bool(ch.cosines),
+    layer_kind="cosine",
 ))

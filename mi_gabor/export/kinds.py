@@ -1,13 +1,16 @@
 """The registry of noise kinds the exporter knows, and the context their pieces share.
 
-A kind is the part of a channel that one module of the evaluator computes (today: the
-channel's Gabor noises, its cosine waves, its sampled-frequency table). Each kind's
-module here (:mod:`.gabor`, :mod:`.cosines`) registers a :class:`Kind`: the
-:class:`~mi_gabor.descriptor.Channel` field it reads and, per language, a function that
-writes its contribution to the channel's sum, point-sampled and filtered. A new kind adds
-one such module (and one line in :mod:`mi_gabor.export`'s imports); a channel field that
-no registered kind reads, or a kind with no piece for the language asked, is refused by
-:func:`check_supported` with one sentence naming the kind.
+A kind is the part of a channel that one layer of the evaluator computes
+(:mod:`mi_gabor.kinds`: the channel's Gabor noises, its sampled-frequency noise, its
+cosine waves). Each kind's module here (:mod:`.gabor`, :mod:`.sampled`, :mod:`.cosines`)
+registers a :class:`Kind`: the :class:`~mi_gabor.descriptor.Channel` field it reads, the
+evaluator's layer it stands for and, per language, a function that writes its
+contribution to the channel's sum, point-sampled and filtered, and the table data it
+reads, if any. A new kind adds one such module (and one line in :mod:`mi_gabor.export`'s
+imports); a channel field that no registered kind reads, or a kind with no piece for the
+language asked, is refused by :func:`check_supported` with one sentence naming the kind.
+The pieces are summed in the order of the evaluator's layers
+(:func:`mi_gabor.kinds.channel_layers`), so that the float32 sums round alike.
 """
 
 from __future__ import annotations
@@ -43,8 +46,15 @@ class Context:
         values are what the kernels bake in.
     dim : int
         Coordinates of the points: 2 (uv), 3 (solid), 4 (solid_time).
+    table_rows : dict
+        GLSL: the first row of each block of the texture ``<prefix>_tables``, by
+        ``(kind or "prefilter", channel)`` (:func:`mi_gabor.export.shader.table_layout`).
+    table_width : int
+        Texels per row of that texture.
     helpers : dict
         Shared functions by key, in the order first asked (each written once).
+    uses_tables : bool
+        Whether a piece written so far reads the texture.
     """
 
     lang: Language
@@ -52,12 +62,20 @@ class Context:
     descriptor: Descriptor
     tex: Any
     dim: int
+    table_rows: dict[tuple[str, int], int] = field(default_factory=dict)
+    table_width: int = 0
     helpers: dict[str, str] = field(default_factory=dict)
+    uses_tables: bool = False
 
     def helper(self, key: str, make: Callable[[], str]) -> None:
         """Add the function ``make()`` under ``key`` unless it is already there."""
         if key not in self.helpers:
             self.helpers[key] = make()
+
+    def table_row(self, key: tuple[str, int]) -> int:
+        """The first texture row of a block (and note that the texture is read)."""
+        self.uses_tables = True
+        return self.table_rows[key]
 
 
 #: ``piece(ctx, channel_index) -> statements``: point-sampled pieces update the float
@@ -69,7 +87,30 @@ Piece = Callable[[Context, int], str]
 
 @dataclass(frozen=True)
 class Kind:
-    """One noise kind: the channel field it reads and its pieces per language."""
+    """One noise kind.
+
+    Attributes
+    ----------
+    name : str
+        Its name in messages.
+    field : str
+        The :class:`~mi_gabor.descriptor.Channel` field it reads (or, for a format-4
+        layer, the layer's ``KIND``).
+    describe : str
+        What it is, in a few words (said in a refusal).
+    point, filtered : dict
+        Its :data:`Piece` per language name, point-sampled and filtered.
+    present : callable
+        ``present(channel)``: whether the channel has this kind.
+    layer_kind : str
+        The ``kind`` of the evaluator's layer it stands for
+        (:class:`mi_gabor.kinds.base.Layer`): the order of the sum.
+    missing : dict
+        Why a language has no piece, per language name (said in the refusal).
+    texels : callable, optional
+        ``texels(tex, channel) -> ndarray (n, 4)``: GLSL, the RGBA32F texels the pieces
+        read from ``<prefix>_tables`` (``ctx.table_row((name, channel))``).
+    """
 
     name: str
     field: str
@@ -77,15 +118,17 @@ class Kind:
     point: dict[str, Piece]
     filtered: dict[str, Piece]
     present: Callable[[Channel], bool]
-    #: Why a language is missing, per language (said in the refusal).
+    layer_kind: str
     missing: dict[str, str] = field(default_factory=dict)
+    texels: Callable[[Any, int], Any] | None = None
 
 
-#: Kinds by name, in the order the evaluator adds them to a channel's sum.
+#: Kinds by name.
 KINDS: dict[str, Kind] = {}
 
 
 def register(kind: Kind) -> Kind:
+    """Add ``kind`` to :data:`KINDS` (its module does, when imported)."""
     KINDS[kind.name] = kind
     return kind
 
@@ -127,10 +170,16 @@ def _check_kind(field_name: str, ci: int, lang: Language, filtered: bool, source
 
 
 def pieces(ctx: Context, ci: int, filtered: bool) -> list[str]:
-    """The statements of every kind present in channel ``ci``, in the evaluator's order."""
+    """The statements of every kind present in channel ``ci``, in the order of the
+    evaluator's layers."""
     ch = ctx.descriptor.channels[ci]
+    by_layer = {k.layer_kind: k for k in KINDS.values()}
     out = []
-    for kind in KINDS.values():
+    for layer in ctx.tex.layers()[ci]:
+        kind = by_layer.get(layer.kind)
+        if kind is None:  # check_supported refuses such a descriptor first
+            raise MiGaborError(f"channel {ci} has a layer of kind '{layer.kind}', which the "
+                               "exporter does not know.")
         if kind.present(ch):
             table = kind.filtered if filtered else kind.point
             out.append(table[ctx.lang.name](ctx, ci))

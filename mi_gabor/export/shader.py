@@ -15,11 +15,14 @@ from .. import texture as _texture
 from ..descriptor import HISTOGRAM_BINS, Descriptor
 from ..errors import MiGaborError
 from . import constants as ev
-from .kinds import Context, check_supported, pieces
+from .kinds import KINDS, Context, check_supported, pieces
 from .lang import LANGUAGES, Language
 
 DOMAINS = _texture.DOMAINS
 _F = np.float32
+#: Texels per row of the texture ``<name>_tables``: a channel's prefiltered H, 63 rows of
+#: 127 cells of two texels.
+TABLE_WIDTH = 2 * (HISTOGRAM_BINS - 1)
 
 
 @dataclass(frozen=True)
@@ -61,7 +64,33 @@ def _context(d: Descriptor, lang: Language, opts: Options, source: str) -> Conte
     if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", opts.name) or opts.name.startswith("gl_"):
         raise MiGaborError(f"the function name must be an identifier, got {opts.name!r}.")
     tex = ev.texture_of(d, opts.seed, opts.depth_axis)
-    return Context(lang, opts.name, d, tex, DOMAINS[opts.domain])
+    rows = {key: row for key, row, _ in table_layout(d, tex)}
+    return Context(lang, opts.name, d, tex, DOMAINS[opts.domain], rows, TABLE_WIDTH)
+
+
+def table_layout(d: Descriptor, tex) -> list[tuple[tuple[str, int], int, np.ndarray]]:
+    """The blocks of the texture ``<name>_tables``: ``(key, first row, texels)`` with
+    texels of shape ``(rows, TABLE_WIDTH, 4)``; first every channel's prefiltered H
+    (key ``("prefilter", channel)``), then the table of each kind with texels
+    (:attr:`~mi_gabor.export.kinds.Kind.texels`; key ``(kind, channel)``), a bin per
+    texel, row by row."""
+    rows = _filtering.PREFILTER_STDS - 1
+    blocks = [(("prefilter", c), t.packed.reshape(rows, TABLE_WIDTH, 4))
+              for c, t in enumerate(ev.prefilter_tables(tex))]
+    for kind in KINDS.values():
+        if kind.texels is None:
+            continue
+        for ci, ch in enumerate(d.channels):
+            if kind.present(ch):
+                t = np.asarray(kind.texels(tex, ci), np.float32)
+                padded = np.zeros((-(-len(t) // TABLE_WIDTH) * TABLE_WIDTH, 4), np.float32)
+                padded[: len(t)] = t
+                blocks.append(((kind.name, ci), padded.reshape(-1, TABLE_WIDTH, 4)))
+    out, row = [], 0
+    for key, texels in blocks:
+        out.append((key, row, texels))
+        row += texels.shape[0]
+    return out
 
 
 def _histogram(ctx: Context, ci: int) -> tuple[str, str]:
@@ -121,45 +150,43 @@ def _color_lines(ctx: Context, chans: list[str], var: list[str] | None = None) -
     return lines
 
 
-def _prefilter_glsl(ctx: Context) -> tuple[str, str]:
+def _prefilter_glsl(ctx: Context) -> str:
     """The prefiltered-H lookup (``filtering.table_lookup`` of the evaluator's packed
     tables), from the sampler ``<prefix>_tables``: channel c's cell (j, i) is texels
-    (2 i, 63 c + j) (E[H] corners) and (2 i + 1, 63 c + j) (E[H^2] corners)."""
+    (2 i, r_c + j) (E[H] corners) and (2 i + 1, r_c + j) (E[H^2] corners), r_c its
+    block's first row."""
     P = ctx.prefix
     L = ctx.lang
     rows, n = _filtering.PREFILTER_STDS, HISTOGRAM_BINS
     tabs = ev.prefilter_tables(ctx.tex)
-    decl = f"uniform highp sampler2D {P}_tables;\n"
     parts = []
     for c, t in enumerate(tabs):
         parts.append(f"    if (c == {c}) {{ lo = {L.f(t.lo)}; vs = {L.f(t.v_scale)}; "
-                     f"ss = {L.f(t.s_scale)}; }}\n")
-    fn = (
+                     f"ss = {L.f(t.s_scale)}; r = {ctx.table_row(('prefilter', c))}; }}\n")
+    return (
         f"vec2 {P}_prefiltered(int c, float v, float s) {{\n"
-        "    float lo = 0.0, vs = 0.0, ss = 0.0;\n" + "".join(parts) +
+        "    float lo = 0.0, vs = 0.0, ss = 0.0;\n    int r = 0;\n" + "".join(parts) +
         f"    float t = clamp((v - lo) * vs, 0.0, {L.f(n - 1)});\n"
         f"    int i0 = min(int(t), {n - 2});\n"
         "    float fi = t - float(i0);\n"
         f"    float u = clamp(s * ss, 0.0, {L.f(rows - 1)});\n"
         f"    int j0 = min(int(u), {rows - 2});\n"
         "    float fj = u - float(j0);\n"
-        f"    ivec2 at = ivec2(2 * i0, {rows - 1} * c + j0);\n"
+        "    ivec2 at = ivec2(2 * i0, r + j0);\n"
         f"    vec4 a = texelFetch({P}_tables, at, 0);\n"
         f"    vec4 b = texelFetch({P}_tables, at + ivec2(1, 0), 0);\n"
         "    float m = mg_lerp(mg_lerp(a.x, a.y, fi), mg_lerp(a.z, a.w, fi), fj);\n"
         "    float m2 = mg_lerp(mg_lerp(b.x, b.y, fi), mg_lerp(b.z, b.w, fi), fj);\n"
         "    return vec2(m, max(m2 - m * m, 0.0));\n"
         "}\n")
-    return decl, fn
 
 
-def prefilter_texture(d: Descriptor, opts: Options) -> np.ndarray:
-    """The data of the sampler ``<name>_tables`` that the filtered GLSL functions read:
-    float32 RGBA texels, shape ``(63 * channels, 254, 4)`` (rows, columns, RGBA)."""
+def table_texture(d: Descriptor, opts: Options) -> np.ndarray:
+    """The data of the sampler ``<name>_tables`` that the GLSL functions read (the
+    filtered ones, and the point-sampled ones of a sampled-frequency noise): float32
+    RGBA texels, shape ``(rows, TABLE_WIDTH, 4)`` (:func:`table_layout`)."""
     tex = ev.texture_of(d, opts.seed, opts.depth_axis)
-    rows, n = _filtering.PREFILTER_STDS - 1, HISTOGRAM_BINS - 1
-    out = [t.packed.reshape(rows, n * 2, 4) for t in ev.prefilter_tables(tex)]
-    return np.concatenate(out, axis=0).astype(np.float32)
+    return np.concatenate([t for _, _, t in table_layout(d, tex)], axis=0).astype(np.float32)
 
 
 _LERP = "float mg_lerp(float a, float b, float t) {\n    return b * t + (a * (-t) + a);\n}\n"
@@ -225,10 +252,8 @@ def glsl(d: Descriptor, opts: Options | None = None, source: str = "descriptor",
             f"vec3 {P}(vec3 p{targ}) {{\n"
             f"    vec3 e = {P}_encoded({vec}(p.x * {W}, p.y * {H}, p.z * {W}{extra}));\n"
             f"    return {lin};\n}}\n")
-    pre_decl = ""
     if filtered:
-        pre_decl, pre_fn = _prefilter_glsl(ctx)
-        funcs.append(pre_fn)
+        funcs.append(_prefilter_glsl(ctx))
         fb = []
         for c in range(nch):
             fb += [f"float rv{c};",
@@ -254,8 +279,9 @@ def glsl(d: Descriptor, opts: Options | None = None, source: str = "descriptor",
             "1e-30), 0.0)));\n"
             f"    a1 = dy * ({L.f(_texture.PIXEL_STD)} * sqrt(max(1.0 - 1.0 / max(dot(dy, dy), "
             "1e-30), 0.0)));\n}\n")
+    sampler = f"uniform highp sampler2D {P}_tables;\n" if ctx.uses_tables else ""
     parts = [_header(d, opts, L, source), "precision highp float;\nprecision highp int;\n",
-             pre_decl, *decls, *ctx.helpers.values(), _LERP, _SRGB, *funcs, *api]
+             sampler, *decls, *ctx.helpers.values(), _LERP, _SRGB, *funcs, *api]
     return "\n".join(p for p in parts if p)
 
 

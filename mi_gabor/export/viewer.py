@@ -19,7 +19,7 @@ import json
 from pathlib import Path
 
 from ..descriptor import Descriptor
-from .shader import Options, glsl, prefilter_texture
+from .shader import Options, glsl, table_texture
 from .webgl import COMMON_JS, table_argument
 
 #: Zoom range of the flat view, example pixels per screen pixel.
@@ -191,12 +191,12 @@ def viewer_html(d: Descriptor, opts: Options | None = None, source: str = "descr
     ex = d.example
     cfg = {"name": opts.name, "center": [0.5 * ex.width, 0.5 * ex.height],
            "scale": 0.25, "zoom": list(ZOOM_RANGE), "size": int(size),
-           "table": table_argument(prefilter_texture(d, opts))}
+           "table": table_argument(table_texture(d, opts))}
     title = html.escape(ex.name or Path(source).stem)
     if example is not None:
+        zoom = max(1, 256 // max(ex.width, ex.height))
         mime = "image/jpeg" if example.suffix.lower() in (".jpg", ".jpeg") else "image/png"
         data = base64.b64encode(Path(example).read_bytes()).decode("ascii")
-        zoom = max(1, 256 // max(ex.width, ex.height))
         shown = (f'<img alt="example" src="data:{mime};base64,{data}" '
                  f'width="{ex.width * zoom}" height="{ex.height * zoom}">'
                  f"<div>the example, {ex.width}x{ex.height} pixels, shown at {zoom}:1</div>")
