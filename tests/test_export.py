@@ -6,6 +6,7 @@ The values themselves are checked in Chromium (test_export_webgl.py) and in Blen
 from __future__ import annotations
 
 import dataclasses
+import json
 import re
 from dataclasses import dataclass
 
@@ -180,6 +181,14 @@ def test_the_page_says_when_the_example_is_absent(tmp_path):
 
 @pytest.mark.parametrize(("args", "words"), [
     (["export", "{tmp}/none.json", "--glsl", "{tmp}/o.glsl"], ["none.json", "no such"]),
+    (["export", "{tmp}/folder.json", "--glsl", "{tmp}/o.glsl"], ["folder.json", "cannot read"]),
+    (["export", "{tmp}/odd.json", "--osl", "{tmp}/o.osl"], ["odd.json", "valid JSON"]),
+    (["export", "{tmp}/phasor.json", "--glsl", "{tmp}/o.glsl"], ["phasor.json", "'phasor'"]),
+    (["export", "{desc}", "--glsl", "{tmp}/o.glsl", "--osl", "/proc/o.osl"],
+     ["/proc/o.osl", "cannot write"]),
+    (["export", "{desc}", "--html", "{tmp}/o.html", "--example", "{tmp}/odd.json"],
+     ["odd.json", "not a PNG or JPEG"]),
+    (["export", "{desc}", "--glsl", "{tmp}/folder.json/o"], ["must end in .glsl"]),
     (["export", "{desc}", "--glsl", "{tmp}/nodir/o.glsl"], ["nodir", "does not exist"]),
     (["export", "{desc}", "--osl", "{tmp}/o.txt"], ["o.txt", ".osl"]),
     (["export", "{desc}", "--glsl", "/proc/o.glsl"], ["/proc/o.glsl", "write"]),
@@ -192,6 +201,12 @@ def test_the_page_says_when_the_example_is_absent(tmp_path):
 def test_export_errors_are_one_sentence_and_write_nothing(tmp_path, capsys, args, words):
     desc = tmp_path / "d.json"
     rgb_descriptor().save(desc)
+    (tmp_path / "folder.json").mkdir()
+    (tmp_path / "odd.json").write_text("{ not json")
+    layered = json.loads(desc.read_text())
+    layered["version"] = 4
+    layered["channels"][0]["layers"] = [{"kind": "phasor"}]
+    (tmp_path / "phasor.json").write_text(json.dumps(layered))
     argv = [a.format(tmp=tmp_path, desc=desc) for a in args]
     before = set(tmp_path.iterdir())
     assert main(argv) == 1

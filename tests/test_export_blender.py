@@ -73,3 +73,16 @@ def test_blender_renders_the_values_of_synth(tmp_path, name):
           "(Blender start, OSL compile, render)")
     assert np.mean(err <= 1e-3) >= 0.99
     assert np.std(ref) > 0.01
+
+
+def test_a_shader_that_does_not_compile_is_said_so(tmp_path):
+    script = tmp_path / "broken.py"
+    assert main(["export", "wood", "--blender", str(script), "--name", "broken"]) == 0
+    text = script.read_text()
+    assert "return v;" in text
+    script.write_text(text.replace("return v;", "return undefined_name;", 1))
+    r = subprocess.run([PYTHON, blender_render.__file__, "grid", str(script),
+                        str(tmp_path / "g.npy"), "8", "0.25"], capture_output=True, text=True,
+                       timeout=600)
+    assert r.returncode != 0
+    assert "the OSL shader 'broken' did not compile" in r.stderr, r.stderr[-2000:]

@@ -54,6 +54,9 @@ def build_material(emission=False, raw=False):
                 bpy.ops.node.script_update()
         except Exception:
             pass
+    if "Color" not in script.outputs:
+        raise RuntimeError(f"mi-gabor: the OSL shader {{NAME!r}} did not compile (Blender "
+                           "printed why above); the Script node has no sockets.")
     out = nodes.new("ShaderNodeOutputMaterial")
     if "UV" in script.inputs:
         links.new(coords.outputs["UV"], script.inputs["UV"])

@@ -1,5 +1,7 @@
 """Writing exports: every text is made first (a refused descriptor writes nothing), then
-each file is written atomically (:func:`mi_gabor.atomic.atomic_write`)."""
+the files are written all or none: each to a temporary file beside it
+(:func:`mi_gabor.atomic.atomic_write`), renamed into place only once every file is
+written, so a failure writing one leaves no output of the command."""
 
 from __future__ import annotations
 
@@ -44,12 +46,27 @@ def render_texts(d: Descriptor, outputs: dict[str, Path], opts: Options, source:
 
 
 def write_texts(texts: dict[Path, str]) -> list[Path]:
-    """Write each text to its path atomically; returns the paths written."""
-    written = []
-    for path, text in texts.items():
+    """Write each text to its path, all or none; returns the paths written."""
+    items = list(texts.items())
+
+    def write_from(i: int) -> None:
+        # File i is renamed into place after files i + 1 ... are: a failure anywhere
+        # removes the temporary files of i and those before it, none of them renamed.
+        if i == len(items):
+            return
+        path, text = items[i]
+
+        def write(tmp: Path) -> None:
+            try:
+                tmp.write_text(text, encoding="utf-8")
+            except OSError as e:
+                raise MiGaborError(f"{path}: cannot write ({e.strerror or e}).") from e
+            write_from(i + 1)
+
         try:
-            atomic_write(path, lambda tmp, text=text: tmp.write_text(text, encoding="utf-8"))
-        except OSError as e:
+            atomic_write(path, write)
+        except OSError as e:  # the temporary file or the rename
             raise MiGaborError(f"{path}: cannot write ({e.strerror or e}).") from e
-        written.append(path)
-    return written
+
+    write_from(0)
+    return [path for path, _ in items]

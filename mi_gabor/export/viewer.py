@@ -19,6 +19,7 @@ import json
 from pathlib import Path
 
 from ..descriptor import Descriptor
+from ..errors import MiGaborError
 from .shader import Options, glsl, table_texture
 from .webgl import COMMON_JS, table_argument
 
@@ -179,6 +180,24 @@ def find_example(descriptor_path: str | Path, d: Descriptor) -> Path | None:
     return None
 
 
+#: What the page can embed: the first bytes of each format, its MIME type.
+_IMAGE_MAGIC = ((b"\x89PNG\r\n\x1a\n", "image/png"), (b"\xff\xd8\xff", "image/jpeg"))
+
+
+def example_data_uri(path: str | Path) -> str:
+    """The example image as a ``data:`` URI (a PNG or JPEG file, as it is)."""
+    path = Path(path)
+    try:
+        data = path.read_bytes()
+    except OSError as e:
+        raise MiGaborError(f"{path}: cannot read the example image ({e.strerror or e}).") from e
+    mime = next((m for magic, m in _IMAGE_MAGIC if data.startswith(magic)), None)
+    if mime is None:
+        raise MiGaborError(f"{path}: not a PNG or JPEG image (the page embeds the example "
+                           "as it is).")
+    return f"data:{mime};base64,{base64.b64encode(data).decode('ascii')}"
+
+
 def viewer_html(d: Descriptor, opts: Options | None = None, source: str = "descriptor",
                 example: Path | None = None, size: int = 480) -> str:
     """The page (text). ``example``: the example image to show beside the views (PNG or
@@ -195,9 +214,7 @@ def viewer_html(d: Descriptor, opts: Options | None = None, source: str = "descr
     title = html.escape(ex.name or Path(source).stem)
     if example is not None:
         zoom = max(1, 256 // max(ex.width, ex.height))
-        mime = "image/jpeg" if example.suffix.lower() in (".jpg", ".jpeg") else "image/png"
-        data = base64.b64encode(Path(example).read_bytes()).decode("ascii")
-        shown = (f'<img alt="example" src="data:{mime};base64,{data}" '
+        shown = (f'<img alt="example" src="{example_data_uri(example)}" '
                  f'width="{ex.width * zoom}" height="{ex.height * zoom}">'
                  f"<div>the example, {ex.width}x{ex.height} pixels, shown at {zoom}:1</div>")
     else:
