@@ -270,3 +270,13 @@ def test_synth_zoom_filters_a_sampled_noise_as_the_plugin_does():
     d = sampled_burlap()
     ref = synthesize(d, 24, 24, offset=(3.25, -7.5), zoom=0.3, filter="gabor")
     assert np.abs(filtered_reference(d, 24, (3.25, -7.5), 0.3) - ref).max() < 1e-6
+
+
+def test_the_frame_rate_command_refuses_bad_arguments_in_one_sentence(capsys):
+    from mi_gabor.app.bench_export import main
+
+    for argv, words in ((["--viewer-fps", "--size", "big"], "WIDTHxHEIGHT"),
+                        (["--viewer-fps", "--names", "wood,nope"], "no bundled descriptor nope")):
+        assert main(argv) == 1
+        err = capsys.readouterr().err.strip()
+        assert len(err.splitlines()) == 1 and words in err, err

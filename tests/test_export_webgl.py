@@ -206,3 +206,16 @@ def test_the_viewer_page_loads_alone_and_shows_its_frame_time(browser, tmp_path,
     assert not errors, errors
     assert not seen["failed"], seen["failed"]
     assert seen["requests"] == [page.resolve().as_uri()]  # the page itself, nothing else
+
+
+def test_the_viewer_frame_rate_is_measured_and_says_what_ran_it(browser, capsys):
+    # What tests/gpu/run.sh prints, here on SwiftShader at a tiny size.
+    from mi_gabor.app.bench_export import run_viewer_fps
+
+    out = run_viewer_fps((32, 18), ["wood"], repeats=1, browser=browser)
+    assert out["software"] and "SwiftShader" in out["renderer"]
+    assert [(r["view"], r["filtered"]) for r in out["rows"]] == [
+        ("above", True), ("above", False), ("grazing", True), ("grazing", False)]
+    assert all(r["fps"] > 0 for r in out["rows"])
+    assert "wood" in capsys.readouterr().out
+

@@ -53,7 +53,7 @@ def _gabor(path, extra: str = "") -> str:
 def desc_path(tmp_path):
     path = tmp_path / "tex.json"
     rgb_descriptor().save(path)
-    mi_gabor.register("llvm_ad_rgb")
+    mi_gabor.register()  # in the test variant (conftest.py)
     return path
 
 
@@ -187,7 +187,7 @@ def test_bad_parameters_name_the_plugin_and_parameter(desc_path, extra, param):
 
 
 def test_missing_or_invalid_descriptor_file(tmp_path):
-    mi_gabor.register("llvm_ad_rgb")
+    mi_gabor.register()  # in the test variant (conftest.py)
     with pytest.raises(Exception, match=r"gabor_noise: parameter 'filename'.*no such descriptor"):
         mi.load_string(_scene(_gabor(tmp_path / "none.json")))
     bad = tmp_path / "bad.json"
@@ -212,19 +212,20 @@ def test_scene_file_errors_are_one_sentence(tmp_path):
 
 
 def test_registration_follows_variant_changes(desc_path):
+    variant = mi.variant()  # the test variant (conftest.py): a JIT one
     mi.set_variant("scalar_rgb")
     tex = _texture(desc_path)
     si = mi.SurfaceInteraction3f()
     si.uv = mi.Point2f(0.3, 0.6)
     si.t = 1.0
     scalar_rgb = np.array([float(c) for c in tex.eval(si)])
-    mi.set_variant("llvm_ad_rgb")
+    mi.set_variant(variant)
     tex = _texture(desc_path)
     si = dr.zeros(mi.SurfaceInteraction3f, 1)
     si.uv = mi.Point2f(0.3, 0.6)
     si.t = mi.Float(1.0)
-    llvm_rgb = np.array([np.asarray(c)[0] for c in tex.eval(si)])
-    np.testing.assert_allclose(scalar_rgb, llvm_rgb, atol=1e-6)
+    jit_rgb = np.array([np.asarray(c)[0] for c in tex.eval(si)])
+    np.testing.assert_allclose(scalar_rgb, jit_rgb, atol=1e-6)
 
 
 def test_spectral_variants_are_refused(desc_path):

@@ -18,7 +18,7 @@ from .helpers import rgb_descriptor
 def desc_path(tmp_path):
     path = tmp_path / "tex.json"
     rgb_descriptor().save(path)
-    mi_gabor.register("llvm_ad_rgb")
+    mi_gabor.register()  # in the test variant (conftest.py)
     return path
 
 

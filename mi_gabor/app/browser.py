@@ -19,9 +19,12 @@ import numpy as np
 from ..errors import MiGaborError
 from ..export import webgl
 
-FLAGS = ["--no-sandbox", "--disable-gpu", "--use-angle=swiftshader",
-         "--enable-unsafe-swiftshader", "--disable-quic", "--no-first-run",
-         "--disable-background-networking", "--disable-component-update", "--disable-sync"]
+_COMMON = ["--no-sandbox", "--disable-quic", "--no-first-run",
+           "--disable-background-networking", "--disable-component-update", "--disable-sync"]
+FLAGS = ["--disable-gpu", "--use-angle=swiftshader", "--enable-unsafe-swiftshader", *_COMMON]
+#: WebGL2 on the machine's GPU (headless, no display: ANGLE on EGL), for frame rates;
+#: what it ran on is the renderer that :meth:`Browser.render` reports.
+GPU_FLAGS = ["--enable-gpu", "--ignore-gpu-blocklist", "--use-angle=gl-egl", *_COMMON]
 
 
 def chromium() -> str | None:
@@ -34,9 +37,11 @@ def chromium() -> str | None:
 
 
 class Browser:
-    """One Chromium for several renders: ``with Browser() as b: b.render(...)``."""
+    """One Chromium for several renders: ``with Browser() as b: b.render(...)``.
+    ``flags``: the command line (default :data:`FLAGS`, SwiftShader)."""
 
-    def __init__(self, executable: str | None = None):
+    def __init__(self, executable: str | None = None, flags: list[str] | None = None):
+        self.flags = list(FLAGS if flags is None else flags)
         self.executable = executable or chromium()
         if self.executable is None:
             raise MiGaborError("no Chromium executable (Debian: apt-get install chromium, or "
@@ -51,7 +56,7 @@ class Browser:
         self._pw = sync_playwright().start()
         try:
             self._ctx = self._pw.chromium.launch_persistent_context(
-                self._profile, executable_path=self.executable, headless=True, args=FLAGS)
+                self._profile, executable_path=self.executable, headless=True, args=self.flags)
         except Exception:
             self._pw.stop()
             shutil.rmtree(self._profile, ignore_errors=True)
@@ -74,26 +79,29 @@ class Browser:
 
     def render(self, fragment: str, width: int, height: int, *, integer: bool = False,
                table: np.ndarray | None = None, table_name: str = "",
-               uniforms: dict | None = None, repeats: int = 0) -> tuple[np.ndarray, dict]:
+               uniforms: dict | None = None, repeats: int = 0,
+               readback: bool = True) -> tuple[np.ndarray | None, dict]:
         """Render a fragment shader (``#version 300 es`` source with an ``out vec4`` or
         ``out uvec4``) into a ``width x height`` RGBA32F (``integer``: RGBA32UI) target.
 
         Returns
         -------
-        texels : ndarray, shape (height, width, 4)
+        texels : ndarray, shape (height, width, 4), or None without ``readback``
             Row ``r`` is ``gl_FragCoord.y = r + 0.5``.
         timing : dict
-            ``first_ms`` (compile and first frame) and ``frame_ms`` (``repeats`` frames).
+            ``first_ms`` (compile and first frame), ``frame_ms`` (``repeats`` frames) and
+            ``renderer`` (what WebGL ran on).
         """
         args = {"fragment": fragment, "width": int(width), "height": int(height),
                 "integer": bool(integer), "uniforms": uniforms or {},
-                "repeats": int(repeats)}
+                "repeats": int(repeats), "readback": bool(readback)}
         if table is not None:
             args["table"] = webgl.table_argument(table)
             args["tableName"] = table_name
         result = self._harness_page().evaluate("(a) => mgRender(a)", args)
-        return webgl.decode(result, width, height, integer), {
-            "first_ms": result["first_ms"], "frame_ms": result["frame_ms"]}
+        texels = webgl.decode(result, width, height, integer) if readback else None
+        return texels, {"first_ms": result["first_ms"], "frame_ms": result["frame_ms"],
+                        "renderer": result["renderer"]}
 
     def open(self, path: str | Path, fragment: str = "", wait_ms: int = 500) -> dict:
         """Open a page file (``#fragment`` appended) and watch it: console messages, page

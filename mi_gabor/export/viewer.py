@@ -25,6 +25,8 @@ from .webgl import COMMON_JS, table_argument
 
 #: Zoom range of the flat view, example pixels per screen pixel.
 ZOOM_RANGE = (1e-3, 1e4)
+#: The flat view's zoom when the page opens, example pixels per screen pixel.
+OPENING_SCALE = 0.25
 
 _MAIN = r"""
 uniform vec2 u_origin;
@@ -180,6 +182,15 @@ def find_example(descriptor_path: str | Path, d: Descriptor) -> Path | None:
     return None
 
 
+def viewer_fragment(d: Descriptor, opts: Options, source: str = "descriptor") -> str:
+    """The page's fragment shader: the exported GLSL and a ``main`` that draws the view
+    of its uniforms (``u_mode`` 0: seen from above, centred on ``u_center``, ``u_scale``
+    example pixels per screen pixel; 1: the plane at a grazing angle; ``u_filter``,
+    ``u_origin`` and ``u_size`` of the view's rectangle, screen pixels)."""
+    main = _MAIN.replace("NAME", opts.name).replace("EXTENT", f"{float(d.example.width)!r}")
+    return "#version 300 es\n" + glsl(d, opts, source) + main
+
+
 #: What the page can embed: the first bytes of each format, its MIME type.
 _IMAGE_MAGIC = ((b"\x89PNG\r\n\x1a\n", "image/png"), (b"\xff\xd8\xff", "image/jpeg"))
 
@@ -203,13 +214,10 @@ def viewer_html(d: Descriptor, opts: Options | None = None, source: str = "descr
     """The page (text). ``example``: the example image to show beside the views (PNG or
     JPEG), or None (the page says it is absent)."""
     opts = opts or Options()
-    shader = glsl(d, opts, source)
-    main = _MAIN.replace("NAME", opts.name).replace(
-        "EXTENT", f"{float(d.example.width)!r}")
-    fragment = "#version 300 es\n" + shader + main
+    fragment = viewer_fragment(d, opts, source)
     ex = d.example
     cfg = {"name": opts.name, "center": [0.5 * ex.width, 0.5 * ex.height],
-           "scale": 0.25, "zoom": list(ZOOM_RANGE), "size": int(size),
+           "scale": OPENING_SCALE, "zoom": list(ZOOM_RANGE), "size": int(size),
            "table": table_argument(table_texture(d, opts))}
     title = html.escape(ex.name or Path(source).stem)
     if example is not None:

@@ -75,10 +75,11 @@ function mgSetUniforms(gl, p, uniforms) {
 """
 
 #: The harness: ``mgRender({fragment, width, height, integer, table, tableName,
-#: uniforms, repeats})`` renders a fragment shader into an RGBA32F (or RGBA32UI) target
-#: and returns its texels (base64, rows from the bottom: row r is gl_FragCoord.y = r +
-#: 0.5) and the milliseconds per frame of ``repeats`` more frames (each finished with
-#: a read of one texel).
+#: uniforms, repeats, readback})`` renders a fragment shader into an RGBA32F (or
+#: RGBA32UI) target and returns its texels (base64, rows from the bottom: row r is
+#: gl_FragCoord.y = r + 0.5; only one texel with ``readback`` false), the milliseconds
+#: per frame of ``repeats`` more frames (each finished with a read of one texel) and the
+#: renderer's name (the unmasked one where the browser tells it).
 HARNESS_JS = COMMON_JS + r"""
 function mgRender(a) {
   const canvas = document.createElement('canvas');
@@ -104,13 +105,14 @@ function mgRender(a) {
   if (gl.checkFramebufferStatus(gl.FRAMEBUFFER) !== gl.FRAMEBUFFER_COMPLETE)
     throw new Error('incomplete framebuffer');
   gl.viewport(0, 0, a.width, a.height);
-  const n = a.width * a.height * 4;
+  const n = (a.readback === false ? 1 : a.width * a.height) * 4;
   const out = a.integer ? new Uint32Array(n) : new Float32Array(n);
   const fmt = a.integer ? gl.RGBA_INTEGER : gl.RGBA;
   const type = a.integer ? gl.UNSIGNED_INT : gl.FLOAT;
   const t0 = performance.now();
   gl.drawArrays(gl.TRIANGLES, 0, 3);
-  gl.readPixels(0, 0, a.width, a.height, fmt, type, out);
+  if (a.readback === false) gl.readPixels(0, 0, 1, 1, fmt, type, out);
+  else gl.readPixels(0, 0, a.width, a.height, fmt, type, out);
   const first = performance.now() - t0;
   const times = [];
   const one = a.integer ? new Uint32Array(4) : new Float32Array(4);
@@ -122,7 +124,9 @@ function mgRender(a) {
   }
   const err = gl.getError();
   if (err) throw new Error('GL error ' + err);
-  return {data: mgEncode(out), first_ms: first, frame_ms: times};
+  const info = gl.getExtension('WEBGL_debug_renderer_info');
+  const renderer = gl.getParameter(info ? info.UNMASKED_RENDERER_WEBGL : gl.RENDERER);
+  return {data: mgEncode(out), first_ms: first, frame_ms: times, renderer: renderer};
 }
 """
 
