@@ -229,11 +229,20 @@ def test_view_writes_the_page_without_opening_it(capsys):
     page.parent.rmdir()
 
 
-def test_every_bundled_descriptor_exports():
+def test_every_bundled_descriptor_exports_each_noise_and_cosine_once():
     for name in bundled.names("descriptor"):
         d = Descriptor.load(bundled.descriptor(name))
         text = export.glsl(d, export.Options(name="t"))
         assert "vec3 t(vec2 uv)" in text and "vec3 t_filtered_encoded(" in text
+        for ci, ch in enumerate(d.channels):
+            point = text[text.index(f"float t_sum{ci}("):]
+            point = point[: point.index("return v;")]
+            filt = text[text.index(f"float t_sumf{ci}("):]
+            filt = filt[: filt.index("return v;")]
+            for body, suffix in ((point, "\n"), (filt, ", filtered\n")):
+                assert [body.count(f"// gabor noise {k}{suffix}") for k in range(len(ch.noises))
+                        ] == [1] * len(ch.noises), (name, ci)
+                assert body.count("// cosine ") == len(ch.cosines), (name, ci)
 
 
 class _PhasorParams:

@@ -61,6 +61,12 @@ def _drjit_frame(d: Descriptor, filtered: bool) -> float:
     return 1e3 * (time.perf_counter() - t)
 
 
+def _machine(load_before: float) -> dict:
+    """The CPUs and the load average before and now: how busy the machine was."""
+    return {"cpus": os.cpu_count(), "load_before": round(load_before, 2),
+            "load_after": round(os.getloadavg()[0], 2)}
+
+
 def run_bench_export(as_json: bool = False) -> dict:
     from .browser import Browser
 
@@ -85,8 +91,7 @@ def run_bench_export(as_json: bool = False) -> dict:
                              "glsl_over_drjit": round(g / j, 2),
                              "glsl_first_frame_ms": round(first, 0)})
     out = {"device": "headless Chromium, WebGL2 on SwiftShader (CPU); no GPU lent",
-           "cpus": os.cpu_count(), "load_before": round(load, 2),
-           "load_after": round(os.getloadavg()[0], 2), "rows": rows}
+           **_machine(load), "rows": rows}
     if as_json:
         print(json.dumps(out, indent=1))
     else:
@@ -167,8 +172,7 @@ def run_viewer_fps(size: tuple[int, int] = VIEWER_SIZE, names: list[str] | None 
                              "ms_per_frame": round(ms, 2), "fps": round(1e3 / ms, 1),
                              "compile_and_first_frame_ms": round(t["first_ms"], 0)})
     out = {"renderer": renderer, "software": software, "size": list(size), "repeats": repeats,
-           "cpus": os.cpu_count(), "load_before": round(load, 2),
-           "load_after": round(os.getloadavg()[0], 2), "rows": rows}
+           **_machine(load), "rows": rows}
     if as_json:
         print(json.dumps(out, indent=1))
     else:

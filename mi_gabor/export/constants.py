@@ -33,7 +33,6 @@ LCG_ADD = _noise.LCG_ADD
 EXP2_C = _noise.EXP2_C
 EXP2_NEG_C = _noise.EXP2_NEG_C
 SIN_C = _noise.SIN_C
-TRUNC3_C = _filtering.TRUNC3_C
 TRUNCATION = _noise.TRUNCATION
 SUBDIVISION = _noise.SUBDIVISION
 ROW_FIELDS = _gabor.ROW_FIELDS
@@ -248,9 +247,3 @@ def prefilter_tables(tex: _texture.ProceduralTexture) -> list[PrefilterTable]:
         out.append(PrefilterTable(np.asarray(packed, dtype=np.float32), lo, v_scale, s_scale))
     return out
 
-
-def srgb_table() -> np.ndarray:
-    """The prefiltered sRGB decoding's correction table, packed as the evaluator's."""
-    import drjit as dr
-
-    return np.asarray(_filtering.srgb_table(dr.JitBackend.LLVM), dtype=np.float32)

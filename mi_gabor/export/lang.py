@@ -1,8 +1,8 @@
 """The two shading languages the exporter writes, as one set of helpers.
 
-Every kernel piece (:mod:`.gabor`, :mod:`.cosines`, :mod:`.channels`) is written once, as
-Python that formats text through a :class:`Language`: the types, literals and 32-bit
-unsigned arithmetic differ, the algorithm does not.
+Every kernel piece (:mod:`.common`, :mod:`.impulses`, each kind's module, :mod:`.shader`)
+is written once, as Python that formats text through a :class:`Language`: the types,
+literals and 32-bit unsigned arithmetic differ, the algorithm does not.
 
 - GLSL ES 3.00 has ``uint``: multiplication and addition wrap modulo 2^32, ``>>`` is a
   logical shift, ``uintBitsToFloat`` reinterprets bits.
@@ -31,10 +31,9 @@ class Language:
 
     #: Name used in messages and in the registry of kinds.
     name = ""
+    #: The types of a 32-bit word and of a truth value.
     uint = ""
     bool = ""
-    float2 = ""
-    float3 = ""
 
     def f(self, value: float) -> str:
         """A float32 literal that parses back to exactly ``f32(value)``: the shortest
@@ -71,6 +70,7 @@ class Language:
         raise NotImplementedError
 
     def int_to_float(self, x: str) -> str:
+        """A signed int as a float (exact below 2^24 in magnitude)."""
         raise NotImplementedError
 
     def mantissa_float(self, x: str) -> str:
@@ -86,18 +86,13 @@ class Language:
         """Round to the nearest integer (Dr.Jit rounds half to even)."""
         raise NotImplementedError
 
-    def vec(self, *components: str) -> str:
-        raise NotImplementedError
-
     def float_array(self, name: str, values) -> str:
-        """A constant array declaration (a statement)."""
+        """A constant array of float32 literals (a declaration statement)."""
         raise NotImplementedError
 
     def word_array(self, name: str, values) -> str:
+        """A constant array of 32-bit words (a declaration statement)."""
         raise NotImplementedError
-
-    def select(self, cond: str, a: str, b: str) -> str:
-        return f"(({cond}) ? ({a}) : ({b}))"
 
 
 class GLSL(Language):
@@ -106,8 +101,6 @@ class GLSL(Language):
     name = "glsl"
     uint = "uint"
     bool = "bool"
-    float2 = "vec2"
-    float3 = "vec3"
 
     def u(self, value: int) -> str:
         return f"0x{int(value) & 0xFFFFFFFF:08X}u"
@@ -140,9 +133,6 @@ class GLSL(Language):
     def round_even(self, x: str) -> str:
         return f"roundEven({x})"
 
-    def vec(self, *components: str) -> str:
-        return f"vec{len(components)}({', '.join(components)})"
-
     def float_array(self, name: str, values) -> str:
         vals = ", ".join(self.f(v) for v in values)
         return f"const float {name}[{len(values)}] = float[{len(values)}]({vals});"
@@ -158,8 +148,6 @@ class OSL(Language):
     name = "osl"
     uint = "int"
     bool = "int"
-    float2 = "vector"
-    float3 = "vector"
 
     def u(self, value: int) -> str:
         v = int(value) & 0xFFFFFFFF
@@ -197,10 +185,6 @@ class OSL(Language):
         # OSL's round() rounds half away from zero; the two differ at exact halves only,
         # where both of the callers' polynomials are valid (t = +1/2 or -1/2).
         return f"round({x})"
-
-    def vec(self, *components: str) -> str:
-        c = list(components) + ["0.0"] * (3 - len(components))
-        return f"vector({', '.join(c)})"
 
     def float_array(self, name: str, values) -> str:
         vals = ", ".join(self.f(v) for v in values)

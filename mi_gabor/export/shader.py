@@ -57,6 +57,7 @@ def identifier(text: str) -> str:
 
 
 def _context(d: Descriptor, lang: Language, opts: Options, source: str) -> Context:
+    """Check the options and make the :class:`Context` of one exported file."""
     if opts.domain not in DOMAINS:
         raise MiGaborError(f"domain must be one of {', '.join(DOMAINS)}, got {opts.domain!r}.")
     if not (math.isfinite(opts.time_scale) and abs(opts.time_scale) < 1e30):
@@ -117,10 +118,13 @@ def _histogram(ctx: Context, ci: int) -> tuple[str, str]:
 
 
 def _coords(dim: int) -> list[str]:
+    """The names of a point's coordinates in the generated functions."""
     return [f"x{i}" for i in range(dim)]
 
 
 def _sum_function(ctx: Context, ci: int, filtered: bool) -> str:
+    """``float P_sum{ci}(x0, ...)`` (filtered: ``P_sumf{ci}(x0, x1, a00, a01, a10, a11,
+    out rv)``): the channel's kinds' pieces summed before H."""
     L, P = ctx.lang, ctx.prefix
     args = [f"float {x}" for x in _coords(ctx.dim)]
     if filtered:
@@ -207,7 +211,35 @@ def _header(d: Descriptor, opts: Options, lang: Language, source: str) -> str:
 
 def glsl(d: Descriptor, opts: Options | None = None, source: str = "descriptor",
          filtered: bool = True) -> str:
-    """The descriptor as GLSL ES 3.00 functions (see :func:`mi_gabor.export.export_glsl`)."""
+    """The descriptor as GLSL ES 3.00 functions (no ``#version`` line, no ``main``).
+
+    Parameters
+    ----------
+    d : Descriptor
+    opts : Options, optional
+        Name prefix ``P``, domain, seed, depth axis, time scale.
+    source : str
+        What the descriptor came from, for the header and the refusals.
+    filtered : bool
+        Also the filtered functions (uv domain only).
+
+    Returns
+    -------
+    str
+        ``vec3 P_encoded(X)`` (the sRGB-encoded value of ``mi-gabor synth`` at ``X``,
+        example pixels: ``vec2``, ``vec3`` or ``vec4`` by domain), ``vec3 P(vec2 uv)``
+        (uv: linear RGB, uv in [0, 1]^2 one example) or ``vec3 P(vec3 p[, float t])``
+        (solid domains: one unit one example width); with ``filtered`` (uv),
+        ``vec3 P_filtered_encoded(vec2 X, vec2 a0, vec2 a1, out vec3 variance)`` and
+        ``void P_screen_footprint(vec2 X, out vec2 a0, out vec2 a1)``. Functions that
+        read tables declare ``uniform highp sampler2D P_tables`` (texels:
+        :func:`table_texture`).
+
+    Raises
+    ------
+    MiGaborError
+        A noise kind without a GLSL piece, or bad options, in one sentence.
+    """
     opts = opts or Options()
     L = LANGUAGES["glsl"]
     check_supported(d, L, False, source)
@@ -286,7 +318,25 @@ def glsl(d: Descriptor, opts: Options | None = None, source: str = "descriptor",
 
 
 def osl(d: Descriptor, opts: Options | None = None, source: str = "descriptor") -> str:
-    """The descriptor as an OSL shader (see :func:`mi_gabor.export.export_osl`)."""
+    """The descriptor as an OSL shader for Blender Cycles' Script node, point-sampled.
+
+    Parameters
+    ----------
+    d, opts, source
+        As :func:`glsl`.
+
+    Returns
+    -------
+    str
+        ``shader P(point UV = point(u, v, 0), int Raw = 0, output color Color, output
+        color Encoded)`` (solid domains: ``point Position = P`` and, ``solid_time``,
+        ``float Time``); tables are constant arrays in the shader.
+
+    Raises
+    ------
+    MiGaborError
+        A noise kind without an OSL piece, or bad options, in one sentence.
+    """
     opts = opts or Options()
     L = LANGUAGES["osl"]
     check_supported(d, L, False, source)
