@@ -82,9 +82,9 @@ def covariance(axes: Sequence[Sequence[Any]], dim: int) -> list[Any]:
     out = []
     for i in range(dim):
         for j in range(i, dim):
-            acc = 0.0
+            acc = None
             for f in axes:
-                acc = dr.fma(f[i], f[j], acc) if not isinstance(acc, float) else f[i] * f[j]
+                acc = f[i] * f[j] if acc is None else dr.fma(f[i], f[j], acc)
             out.append(acc)
     return out
 

@@ -270,11 +270,6 @@ def test_the_filtered_reference_is_synth_for_gabor_noises():
     assert np.abs(filtered_reference(d, 24, (3.25, -7.5), 0.3) - ref).max() < 1e-6
 
 
-@pytest.mark.xfail(strict=True, reason="filtering.covariance sums footprint axes given as "
-                   "Python floats wrongly (each axis overwrites the last: synth's isotropic "
-                   "footprint becomes a vertical one), so synth --zoom filters a sampled noise "
-                   "otherwise than the plugin; when this passes, compare the filtered GLSL "
-                   "with synthesize directly")
 def test_synth_zoom_filters_a_sampled_noise_as_the_plugin_does():
     d = sampled_burlap()
     ref = synthesize(d, 24, 24, offset=(3.25, -7.5), zoom=0.3, filter="gabor")

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 import mi_gabor
+from mi_gabor import filtering
 from mi_gabor.descriptor import CosineWave, GaborNoise, HistogramMap
 from mi_gabor.errors import MiGaborError
 from mi_gabor.texture import ProceduralTexture, synthesize
@@ -328,3 +329,14 @@ def test_default_footprint_width_minimises_the_one_spp_error(tmp_path):
     assert default < err(0.5)
     assert default < 0.95 * err(0.25)
     assert default < 0.95 * err(0.8)
+
+
+def test_covariance_sums_every_axis_given_as_floats_or_arrays():
+    # Python floats (synthesize's zoom footprint) and Dr.Jit arrays (the plugin's) alike.
+    import drjit.llvm.ad as m
+
+    axes = [[1.0, 0.5], [-0.25, 2.0]]
+    expected = [1.0 + 0.0625, 0.5 - 0.5, 0.25 + 4.0]
+    assert filtering.covariance(axes, 2) == pytest.approx(expected)
+    got = filtering.covariance([[m.Float(v) for v in a] for a in axes], 2)
+    assert [float(g[0]) for g in got] == pytest.approx(expected)
