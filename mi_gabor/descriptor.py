@@ -99,7 +99,7 @@ class GaborNoise:
 
     def transform(self) -> np.ndarray:
         """Matrix ``M`` (2, 2) that maps texture space to noise space: ``y = M x``."""
-        return np.diag(self.scale) @ rotation_matrix(self.rotation)  # S R(alpha)
+        return np.asarray(self.scale, dtype=float)[:, None] * rotation_matrix(self.rotation)
 
     def spectral_ellipse(self) -> tuple[np.ndarray, np.ndarray, float]:
         """The ellipse that this noise's power spectrum covers (one of its two mirrors).
@@ -120,9 +120,11 @@ class GaborNoise:
         angle : float
             Direction of the first semi-axis, radians.
         """
-        M = self.transform()
-        f0 = self.frequency * np.array([math.cos(self.orientation), math.sin(self.orientation)])
-        centre = M.T @ f0
+        # M^T f0 = R(alpha)^T (S f0), written out (a BLAS product rounds by CPU).
+        c, s = math.cos(self.rotation), math.sin(self.rotation)
+        u = self.frequency * math.cos(self.orientation) * self.scale[0]
+        v = self.frequency * math.sin(self.orientation) * self.scale[1]
+        centre = np.array([c * u + s * v, c * v - s * u])
         rho = self.bandwidth / (2.0 * math.sqrt(math.pi))
         radii = rho * np.asarray(self.scale, dtype=float)
         return centre, radii, -self.rotation
@@ -148,12 +150,15 @@ class GaborNoise:
         scale = radii / rho
         bandwidth = 2.0 * math.sqrt(math.pi) * rho
         rotation = -float(angle)  # the paper's alpha = -E_alpha
-        M = np.diag(scale) @ rotation_matrix(rotation)
-        f0 = np.linalg.solve(M.T, np.asarray(centre, dtype=float))
+        # f0 = (M^T)^-1 centre = S^-1 R(alpha) centre (M = S R(alpha)), written out.
+        cx, cy = (float(v) for v in np.asarray(centre, dtype=float))
+        c, s = math.cos(rotation), math.sin(rotation)
+        f0 = np.array([(c * cx - s * cy) / scale[0], (s * cx + c * cy) / scale[1]])
         return cls(
             weight=float(weight),
             frequency=float(np.hypot(*f0)),
-            orientation=float(math.atan2(f0[1], f0[0])),
+            # A zero frequency has no direction: 0, not atan2's +-0 / +-pi by the zeros' signs.
+            orientation=float(math.atan2(f0[1], f0[0])) if np.any(f0 != 0.0) else 0.0,
             scale=(float(scale[0]), float(scale[1])),
             rotation=rotation,
             bandwidth=bandwidth,

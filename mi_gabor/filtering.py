@@ -393,12 +393,16 @@ def prefiltered_histogram(
     table[0] = h
     for j, sd in enumerate(np.linspace(0.0, s_max, n_stds)[1:], start=1):
         z = u / sd
-        ramp = u * _ndtr(z) + sd * np.exp(-0.5 * z * z) / math.sqrt(2.0 * math.pi)
-        table[j] = h[0] + np.convolve(dm, ramp)[n - 1 : 2 * n - 1]
+        ramp = u * _ndtr(z) + sd * _exp(-0.5 * z * z) / math.sqrt(2.0 * math.pi)
+        # np.convolve's dot products go through BLAS (rounding by CPU); einsum does not.
+        windows = np.lib.stride_tricks.sliding_window_view(ramp, n)
+        table[j] = h[0] + np.einsum("ij,j->i", windows, dm[::-1])
     return table, s_max
 
 
 _erf = np.vectorize(math.erf, otypes=[np.float64])
+# The C library's exp: numpy's rounds differently with AVX-512.
+_exp = np.vectorize(math.exp, otypes=[np.float64])
 
 
 def _ndtr(z: np.ndarray) -> np.ndarray:

@@ -23,6 +23,7 @@ the per-impulse draws that follow it in Dr.Jit are :mod:`mi_gabor.kinds.sampled`
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -119,8 +120,10 @@ class SpectralTable:
         top = p.max()
         if not top > 0:
             raise MiGaborError("a spectral table must have at least one non-empty bin.")
-        with np.errstate(divide="ignore"):
-            rel = np.log10(p / top) / LOG_DECADES  # 0 at the top, -1 six decades down
+        # math.log10 per bin: numpy's log10 rounds differently with AVX-512 (issue 18).
+        ratio = p / top
+        rel = np.array([math.log10(v) if v > 0 else -math.inf for v in ratio.ravel()]
+                       ).reshape(p.shape) / LOG_DECADES  # 0 at the top, -1 six decades down
         q = np.where(p > 0, np.rint(LEVELS + (LEVELS - 1) * rel), 0)
         q = np.clip(q, 0, LEVELS).astype(int)
         return cls(side, float(weight), float(bandwidth), int(impulses_per_cell),
