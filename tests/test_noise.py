@@ -103,8 +103,9 @@ def test_no_seams_at_cell_borders():
 
 
 _SNIPPET = """
-import mitsuba as mi, hashlib
-mi.set_variant('llvm_ad_rgb')
+import hashlib
+from mi_gabor.variant import ensure_variant
+ensure_variant('llvm_ad_rgb')  # and $MI_GABOR_LLVM_TARGET, as in this process
 from mi_gabor.descriptor import Descriptor
 from mi_gabor.texture import synthesize
 d = Descriptor.from_json(open({path!r}).read())

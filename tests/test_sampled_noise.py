@@ -125,8 +125,9 @@ def test_gradient_matches_finite_differences():
 
 
 _SNIPPET = """
-import mitsuba as mi, hashlib
-mi.set_variant('llvm_ad_rgb')
+import hashlib
+from mi_gabor.variant import ensure_variant
+ensure_variant('llvm_ad_rgb')  # and $MI_GABOR_LLVM_TARGET, as in this process
 from mi_gabor.descriptor import Descriptor
 from mi_gabor.texture import synthesize
 d = Descriptor.load({path!r})
