@@ -181,9 +181,11 @@ def _background(area: Area, smoothed: np.ndarray, cleaned: np.ndarray, origin):
     x = cols - origin[0]
     y = rows - origin[1]
     pts = np.stack([x, y]).astype(float)
-    e = Ellipse.from_covariance((0.0, 0.0), 4.0 * (pts @ pts.T / len(x) + np.eye(2) / 12.0))
+    second = np.einsum("in,jn->ij", pts, pts) / len(x)  # (no BLAS: it rounds by CPU)
+    e = Ellipse.from_covariance((0.0, 0.0), 4.0 * (second + np.eye(2) / 12.0))
     wgt = smoothed[rows, cols]
-    sigma = Ellipse.from_covariance((0.0, 0.0), (pts * wgt) @ pts.T / wgt.sum())
+    sigma = Ellipse.from_covariance((0.0, 0.0),
+                                    np.einsum("in,jn->ij", pts * wgt, pts) / wgt.sum())
     xor = int((rasterize(e, (h, w), origin=origin) ^ area.mask).sum())
     inside = rasterize(e, (h, w), origin=origin)
     energy = float(cleaned[inside].sum() / cleaned.size)

@@ -19,6 +19,8 @@ import numpy as np
 from mi_gabor.descriptor import ColorTransform
 from mi_gabor.errors import MiGaborError
 
+from . import reproducible as rp
+
 
 @dataclass(frozen=True)
 class ColorPCA:
@@ -64,16 +66,16 @@ def decorrelate(image: np.ndarray) -> ColorPCA:
     pixels = img.reshape(-1, 3)
     mean = pixels.mean(axis=0)
     centred = pixels - mean
-    cov = centred.T @ centred / len(centred)
-    variances, vectors = np.linalg.eigh(cov)
+    cov = np.einsum("pi,pj->ij", centred, centred) / len(centred)
+    variances, vectors = rp.eigh(cov)
     order = np.argsort(variances)[::-1]
     variances = np.clip(variances[order], 0.0, None)
     vectors = vectors[:, order]
-    # eigh's signs are arbitrary; fixing them (largest component positive) makes the
+    # An eigenvector's sign is arbitrary; fixing it (largest component positive) makes the
     # descriptor of an image reproducible and the first channel read as "lightness".
     signs = np.sign(vectors[np.argmax(np.abs(vectors), axis=0), np.arange(3)])
     vectors = vectors * np.where(signs == 0, 1.0, signs)
-    channels = (centred @ vectors).reshape(img.shape[0], img.shape[1], 3)
+    channels = np.einsum("pi,ij->pj", centred, vectors).reshape(img.shape[0], img.shape[1], 3)
     transform = ColorTransform(
         tuple(float(m) for m in mean), tuple(tuple(float(v) for v in row) for row in vectors)
     )
@@ -100,4 +102,4 @@ def recombine(channels: np.ndarray, transform: ColorTransform) -> np.ndarray:
         raise MiGaborError(
             f"channels have shape {c.shape}, expected (H, W, {basis.shape[1]}) for this basis."
         )
-    return np.asarray(transform.mean) + c @ basis.T
+    return np.asarray(transform.mean) + np.einsum("...k,rk->...r", c, basis)

@@ -138,7 +138,8 @@ def _cosine(spectrum: Periodogram, energy: float, area: np.ndarray, excess: np.n
     peak = np.argmax(weights)
     r, c = rows[peak], cols[peak]
     dx, dy = fx - spectrum.fx[c], fy - spectrum.fy[r]
-    phi = float(np.angle(spectrum.fourier[r, c])) - math.pi * (dx * (w - 1) + dy * (h - 1))
+    z = complex(spectrum.fourier[r, c])
+    phi = math.atan2(z.imag, z.real) - math.pi * (dx * (w - 1) + dy * (h - 1))
     phase = phi - math.pi * (fx + fy)  # 2 pi f . (0.5, 0.5): pixel corners -> centres
     phase = (phase + math.pi) % (2.0 * math.pi) - math.pi
     return CosineWave(amplitude=amplitude, frequency=(fx, fy), phase=phase)

@@ -32,6 +32,8 @@ from scipy import ndimage, optimize
 from mi_gabor.descriptor import rotation_matrix
 from mi_gabor.errors import MiGaborError
 
+from . import reproducible as rp
+
 #: A second ellipse must also remove at least this many XOR pixels (tiny areas would
 #: otherwise always "improve" by fitting their pixel staircase).
 MIN_GAIN_PIXELS = 3
@@ -67,14 +69,13 @@ class Ellipse:
 
     def covariance(self) -> np.ndarray:
         """``C`` (2, 2): the matrix whose "one-sigma" ellipse this is."""
-        rot = rotation_matrix(self.angle)
-        return rot @ np.diag(np.square(self.radii)) @ rot.T
+        return _rotated(self.angle, self.radii[0] ** 2, self.radii[1] ** 2)
 
     @classmethod
     def from_covariance(cls, centre, cov) -> Ellipse:
         """The ellipse ``(p - c)^T cov^-1 (p - c) <= 1`` in canonical form."""
         cov = 0.5 * (np.asarray(cov, dtype=float) + np.asarray(cov, dtype=float).T)
-        vals, vecs = np.linalg.eigh(cov)
+        vals, vecs = rp.eigh(cov)
         vals = np.clip(vals, 1e-12, None)
         major = vecs[:, 1]
         angle = math.atan2(major[1], major[0])
@@ -89,7 +90,8 @@ class Ellipse:
     def transformed(self, matrix) -> Ellipse:
         """Image under the linear map ``p -> matrix @ p`` (an ellipse again)."""
         a = np.asarray(matrix, dtype=float)
-        return Ellipse.from_covariance(a @ np.asarray(self.centre), a @ self.covariance() @ a.T)
+        return Ellipse.from_covariance(rp.matmul(a, np.asarray(self.centre, dtype=float)),
+                                       rp.matmul(rp.matmul(a, self.covariance()), a.T))
 
     def scaled(self, factor: float) -> Ellipse:
         """Same centre and angle, radii times ``factor``."""
@@ -462,8 +464,13 @@ class _Problem:
 
 def _to_ellipse(p: np.ndarray) -> Ellipse:
     r0, r1 = math.exp(p[2]), math.exp(p[3])
-    rot = rotation_matrix(p[4])
-    return Ellipse.from_covariance((p[0], p[1]), rot @ np.diag([r0 * r0, r1 * r1]) @ rot.T)
+    return Ellipse.from_covariance((p[0], p[1]), _rotated(p[4], r0 * r0, r1 * r1))
+
+
+def _rotated(angle: float, v0: float, v1: float) -> np.ndarray:
+    """``R diag(v0, v1) R^T``, ``R = rotation_matrix(angle)``, written out."""
+    rot = rotation_matrix(angle)
+    return rp.matmul(rot * np.array([v0, v1]), rot.T)
 
 
 def _moment_params(cx: float, cy: float, second: np.ndarray) -> np.ndarray:
@@ -477,20 +484,25 @@ def _moment_params(cx: float, cy: float, second: np.ndarray) -> np.ndarray:
 def _moment_start(xs: np.ndarray, ys: np.ndarray) -> np.ndarray:
     cx, cy = xs.mean(), ys.mean()
     d = np.stack([xs - cx, ys - cy])
-    return _moment_params(cx, cy, d @ d.T / len(xs))
+    return _moment_params(cx, cy, _second_moments(d))
 
 
 def _centred_start(xs: np.ndarray, ys: np.ndarray) -> np.ndarray:
     """``(ln r0, ln r1, angle)`` of the centred ellipse with the pixels' moments about 0."""
     d = np.stack([xs, ys]).astype(float)
-    return _moment_params(0.0, 0.0, d @ d.T / len(xs))[2:]
+    return _moment_params(0.0, 0.0, _second_moments(d))[2:]
+
+
+def _second_moments(d: np.ndarray) -> np.ndarray:
+    """``d d^T / n`` of points ``d`` (2, n), without BLAS."""
+    return np.einsum("in,jn->ij", d, d) / d.shape[1]
 
 
 def _half(xs: np.ndarray, ys: np.ndarray):
     """The pixels on the positive side of the major axis of their moments about 0 (one
     half of a point-symmetric set)."""
     d = np.stack([xs, ys]).astype(float)
-    _, vecs = np.linalg.eigh(d @ d.T / len(xs))
+    _, vecs = rp.eigh(_second_moments(d))
     side = xs * vecs[0, 1] + ys * vecs[1, 1] > 0
     return xs[side], ys[side]
 
@@ -521,7 +533,7 @@ def _second_starts(problem: _Problem, first: Ellipse):
         return starts
     cx, cy = xs.mean(), ys.mean()
     d = np.stack([xs - cx, ys - cy])
-    _, vecs = np.linalg.eigh(d @ d.T / len(xs))
+    _, vecs = rp.eigh(_second_moments(d))
     side = d[0] * vecs[0, 1] + d[1] * vecs[1, 1] > 0
     if side.sum() >= 2 and (~side).sum() >= 2:
         starts.append([("free", _moment_start(xs[side], ys[side])),

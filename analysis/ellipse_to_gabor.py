@@ -43,6 +43,7 @@ import numpy as np
 
 from mi_gabor.descriptor import GaborNoise, rotation_matrix
 
+from . import reproducible as rp
 from .ellipse_fit import Ellipse
 
 KAPPA_MIN = 0.3
@@ -118,14 +119,14 @@ def sigma_ellipse(
     """
     kappa = level_set_scale(peak, threshold)
     observed = kappa**2 * area_ellipse.covariance()
-    if np.linalg.eigvalsh(observed)[0] < 0.25 * smoothing**2:
+    if rp.eigh(observed)[0][0] < 0.25 * smoothing**2:
         return None
-    vals, vecs = np.linalg.eigh(observed - smoothing**2 * np.eye(2))
+    vals, vecs = rp.eigh(observed - smoothing**2 * np.eye(2))
     vals = np.maximum(vals, MIN_RADIUS_BINS**2)
     centre = np.asarray(area_ellipse.centre, dtype=float)
     if np.hypot(*centre) < MIN_RADIUS_BINS:
         centre = np.zeros(2)  # a blob on the zero frequency: f = 0, a low-pass noise
-    return Ellipse.from_covariance(centre, vecs @ np.diag(vals) @ vecs.T)
+    return Ellipse.from_covariance(centre, rp.matmul(vecs * vals, vecs.T))
 
 
 def to_frequency(ellipse: Ellipse, shape: tuple[int, int]) -> Ellipse:
@@ -138,7 +139,7 @@ def noise_ellipse(noise: GaborNoise) -> Ellipse:
     """:meth:`GaborNoise.spectral_ellipse` as an :class:`Ellipse` (cycles per pixel)."""
     centre, radii, angle = noise.spectral_ellipse()
     rot = rotation_matrix(angle)
-    return Ellipse.from_covariance(centre, rot @ np.diag(np.square(radii)) @ rot.T)
+    return Ellipse.from_covariance(centre, rp.matmul(rot * np.square(radii), rot.T))
 
 
 def to_noise(ellipse: Ellipse, weight: float, impulses_per_cell: int = 8) -> GaborNoise:
@@ -167,13 +168,11 @@ def blob_overlap(a: Ellipse, b: Ellipse) -> float:
     best = 0.0
     ca, cb = a.covariance(), b.covariance()
     cov = 0.5 * (ca + cb)
-    inv = np.linalg.inv(cov)
-    logdet = 0.5 * (
-        math.log(np.linalg.det(cov)) - 0.5 * math.log(np.linalg.det(ca) * np.linalg.det(cb))
-    )
+    inv = rp.inv(cov)
+    logdet = 0.5 * (math.log(rp.det(cov)) - 0.5 * math.log(rp.det(ca) * rp.det(cb)))
     for other in (b, b.mirrored()):
-        d = np.asarray(a.centre) - np.asarray(other.centre)
-        best = max(best, math.exp(-(d @ inv @ d) / 8.0 - logdet))
+        d = np.asarray(a.centre, dtype=float) - np.asarray(other.centre, dtype=float)
+        best = max(best, math.exp(-float(rp.matmul(d, rp.matmul(inv, d))) / 8.0 - logdet))
     return best
 
 

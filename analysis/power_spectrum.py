@@ -37,10 +37,14 @@ turns them into wide bright blobs that would be fitted as noises; see
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from scipy import ndimage
 
 from mi_gabor.measure import symmetrize
+
+from . import reproducible as rp
 
 #: Default smoothing of the periodogram, in frequency bins (see the module notes).
 DEFAULT_SMOOTHING = 1.5
@@ -71,7 +75,7 @@ def smooth(power: np.ndarray, sigma: float = DEFAULT_SMOOTHING) -> np.ndarray:
         s[(cy - 1) % h, cx] + s[(cy + 1) % h, cx] + s[cy, (cx - 1) % w] + s[cy, (cx + 1) % w]
     )
     if sigma > 0:
-        s = ndimage.gaussian_filter(s, sigma, mode="wrap")
+        s = rp.gaussian_filter(s, sigma, mode="wrap")
     return symmetrize(s)
 
 
@@ -93,6 +97,6 @@ def local_background(power: np.ndarray, size: int = 7) -> np.ndarray:
     reference for finding such peaks.
     """
     med = ndimage.median_filter(np.asarray(power, dtype=np.float64), size=size, mode="wrap")
-    return symmetrize(med / np.log(2.0))
+    return symmetrize(med / math.log(2.0))
 
 

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from . import reproducible as rp
 from .blob_selection import MIN_NOISE_ENERGY
 from .ellipse_fit import Ellipse
 from .ellipse_to_gabor import MIN_RADIUS_BINS, SpectralBlob
@@ -56,22 +57,22 @@ def residual_floor(
     pts = np.stack([cols - w // 2, rows - h // 2]).astype(float)
 
     def moments(wgt):
-        return (pts * wgt) @ pts.T / wgt.sum()
+        return np.einsum("in,jn->ij", pts * wgt, pts) / wgt.sum()
 
     target = moments(cleaned[rows, cols])
     # The Gaussian's own moments over the same bins exceed its covariance (its centre
     # is cut out): the covariance is corrected until those moments are the example's.
     cov = target.copy()
-    vals, vecs = np.linalg.eigh(target)
+    vals, vecs = rp.eigh(target)
     if vals.min() < MIN_RADIUS_BINS**2:  # energy on a line (stripes, a ramp): widen it
-        cov = vecs @ np.diag(np.clip(vals, MIN_RADIUS_BINS**2, None)) @ vecs.T
+        cov = rp.matmul(vecs * np.clip(vals, MIN_RADIUS_BINS**2, None), vecs.T)
     for _ in range(FLOOR_FIT_STEPS):
-        inv = np.linalg.inv(cov)
-        g = np.exp(-0.5 * np.einsum("ik,ij,jk->k", pts, inv, pts))
+        inv = rp.inv(cov)
+        g = rp.exp(-0.5 * np.einsum("ik,ij,jk->k", pts, inv, pts))
         if not g.sum() > 0:
             break
-        vals, vecs = np.linalg.eigh(cov + target - moments(g))
-        cov = vecs @ np.diag(np.clip(vals, MIN_RADIUS_BINS**2, None)) @ vecs.T
+        vals, vecs = rp.eigh(cov + target - moments(g))
+        cov = rp.matmul(vecs * np.clip(vals, MIN_RADIUS_BINS**2, None), vecs.T)
     sigma = Ellipse.from_covariance((0.0, 0.0), cov)
     if blob_share(sigma, outside) < FLOOR_MIN_SHARE:
         return None, None  # it would mostly repaint the blobs' own bins
@@ -84,12 +85,12 @@ def blob_share(sigma: Ellipse, region: np.ndarray) -> float:
     centre and its mirror, bins) that falls on ``region`` of the shifted grid."""
     h, w = region.shape
     y, x = np.mgrid[0:h, 0:w].astype(float)
-    inv = np.linalg.inv(sigma.covariance())
+    inv = rp.inv(sigma.covariance())
     density = np.zeros((h, w))
     for sign in (1.0, -1.0):
         dx = x - w // 2 - sign * sigma.centre[0]
         dy = y - h // 2 - sign * sigma.centre[1]
-        density += np.exp(-0.5 * (inv[0, 0] * dx * dx + 2 * inv[0, 1] * dx * dy
+        density += rp.exp(-0.5 * (inv[0, 0] * dx * dx + 2 * inv[0, 1] * dx * dy
                                   + inv[1, 1] * dy * dy))
     total = density.sum()
     return float(density[region].sum() / total) if total > 0 else 0.0

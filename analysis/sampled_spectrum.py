@@ -25,6 +25,7 @@ from mi_gabor.descriptor import Channel, HistogramMap
 from mi_gabor.measure import periodogram, welch_spectrum
 from mi_gabor.spectral_table import SpectralTable, half_plane_shape
 
+from . import reproducible as rp
 from .channel_analysis import MIN_CHANNEL_STD, ChannelAnalysis
 from .cosine_waves import find_cosines
 from .options import AnalysisOptions
@@ -84,11 +85,11 @@ def blur_kernel(side: int, blur_bins: float) -> np.ndarray:
     # |DTFT of the periodic Hann window|^2 at nu bins (summed over its side samples)
     k = np.arange(side)
     hann = 0.5 - 0.5 * np.cos(2 * np.pi * k / side)
-    dtft = np.exp(-2j * np.pi * np.outer(nu / side, k)) @ hann
+    dtft = np.einsum("jk,k->j", np.exp(-2j * np.pi * np.outer(nu / side, k)), hann)
     window = np.abs(dtft) ** 2
     gauss = np.zeros(n)
     for wrap in range(-2, 3):  # periodic Gaussian
-        gauss += np.exp(-0.5 * ((nu + wrap * side) / max(blur_bins, 1e-6)) ** 2)
+        gauss += rp.exp(-0.5 * ((nu + wrap * side) / max(blur_bins, 1e-6)) ** 2)
     total = np.real(np.fft.ifft(np.fft.fft(gauss) * np.fft.fft(window)))
     out = np.maximum(total[::_OVERSAMPLE], 0.0)
     return out / out.sum()

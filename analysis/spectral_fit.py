@@ -19,7 +19,9 @@ independent exponential variables of mean ``M``. It needs no smoothing of the sp
 (the smoothing that the paper's quantization needs widens every blob and, being undone
 only approximately, blurs the texture), weights every frequency by its relative error
 (like the log-spectrum distance the results are judged by) and is minimised by
-L-BFGS-B with the analytic gradient of :class:`.spectral_model.SpectralGrid`. ``eps`` is
+L-BFGS-B (:mod:`.lbfgsb`, whose iterates are the same on every CPU, as is all the
+arithmetic here: :mod:`.reproducible`) with the analytic gradient of
+:class:`.spectral_model.SpectralGrid`. ``eps`` is
 ``1e-3`` of the channel's mean power, the floor of the log-spectrum distance: dips
 deeper than that are not chased.
 
@@ -63,9 +65,9 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy import optimize
-from threadpoolctl import threadpool_limits
 
+from . import reproducible as rp
+from .lbfgsb import minimize
 from .power_spectrum import smooth
 from .spectral_judge import Judge
 from .spectral_model import HANN_WIDENING, N_PARAMS, SpectralGrid, pool
@@ -158,11 +160,12 @@ class _Level:
             weight[exclude] = 0.0
         weight = pool(weight, p) == 1.0
         self.bins = float(weight.sum())
+        self.kept = weight  # the bins that count, each with the weight 1 / bins
         self.weight = weight / self.bins
         self.target = pool(full, p) + eps
         # Where this channel makes the colour's spectrum (set by fit_channels).
         self.share = self.weight
-        self.smoothed_log = np.log(pool(smoothed, p) + eps)
+        self.smoothed_log = rp.log(pool(smoothed, p) + eps)
         self.smoothing = ERROR_SMOOTHING / p
 
 
@@ -203,7 +206,7 @@ class _Channel:
         model, cache = lv.grid.spectrum(thetas)
         m = model + base
         ratio = lv.target / m
-        loss = float(np.sum(lv.weight * (np.log(m) + ratio)))
+        loss = float(rp.sum_log(m[lv.kept]) / lv.bins + np.sum(lv.weight * ratio))
         dm = lv.weight * (1.0 - ratio) / m
         grad = lv.grid.gradient(cache, dm).ravel()
         # The sum over the bins, not their mean: the likelihood's own scale, on which
@@ -231,10 +234,8 @@ class _Channel:
         bounds = [(None if lo is None else lo / sc, None if hi is None else hi / sc)
                   for (lo, hi), sc in zip((b for b, f in zip(self.bounds_one * n, free) if f),
                                           scale)]
-        res = optimize.minimize(self._loss, full[free] / scale,
-                                args=(free, full, n, base, lv, scale),
-                                jac=True, method="L-BFGS-B", bounds=bounds,
-                                options={"maxiter": iterations, "ftol": FTOL})
+        res = minimize(lambda y: self._loss(y, free, full, n, base, lv, scale),
+                       full[free] / scale, bounds, maxiter=iterations, ftol=FTOL)
         out = full.copy()
         out[free] = res.x * scale
         self.last_loss = float(res.fun) / lv.bins
@@ -243,12 +244,12 @@ class _Channel:
     def loss(self, thetas: np.ndarray, lv: _Level) -> float:
         """The Whittle loss of packed noises (per bin, as ``last_loss``)."""
         m = lv.grid.spectrum(thetas)[0] + self.eps
-        return float(np.sum(lv.weight * (np.log(m) + lv.target / m)))
+        return float(rp.sum_log(m[lv.kept]) / lv.bins + np.sum(lv.weight * (lv.target / m)))
 
     def error(self, thetas: np.ndarray, lv: _Level | None = None) -> float:
         lv = lv or self.coarse
         model = lv.grid.spectrum(thetas)[0]
-        r = lv.smoothed_log - np.log(smooth(model, lv.smoothing) + self.eps)
+        r = lv.smoothed_log - rp.log(smooth(model, lv.smoothing) + self.eps)
         return float(np.sum(lv.share * r * r))
 
     # -------------------------------------------------------------- proposals
@@ -258,7 +259,7 @@ class _Channel:
         h, w = self.fine_shape
         lv = self.coarse
         model = smooth(lv.grid.spectrum(self.fit.thetas)[0], lv.smoothing)
-        resid = smooth(lv.smoothed_log - np.log(model + self.eps), 1.0 / lv.pool)
+        resid = smooth(lv.smoothed_log - rp.log(model + self.eps), 1.0 / lv.pool)
         resid[lv.weight == 0] = -np.inf
         i, j = np.unravel_index(int(np.argmax(resid)), resid.shape)
         cx, cy = lv.grid.fx[j], lv.grid.fy[i]
@@ -396,8 +397,7 @@ def _judged_polish(chans, final, judge, iterations):
 
     y0 = np.concatenate([f[fr] / s for f, fr, s in zip(fulls, frees, scales)])
     start = loss(y0)[0]
-    res = optimize.minimize(loss, y0, jac=True, method="L-BFGS-B", bounds=bounds,
-                            options={"maxiter": iterations})
+    res = minimize(loss, y0, bounds, maxiter=iterations)
     if not res.fun < start:
         return final
     before = [np.zeros((0, N_PARAMS))] * len(final)
@@ -478,11 +478,8 @@ def fit_channels(
     -------
     list of ChannelFit or None
     """
-    # The BLAS calls inside L-BFGS-B are on matrices of a few dozen numbers: threads only
-    # cost (measured: 3 s of 8 on a busy 2-core machine, 0.01 s on one thread).
-    with threadpool_limits(limits=1, user_api="blas"):
-        return _fit_channels(powers, proposals, budget, mixing, exclude, max_per_channel,
-                             min_gain, progress, judge, extra, cap)
+    return _fit_channels(powers, proposals, budget, mixing, exclude, max_per_channel,
+                         min_gain, progress, judge, extra, cap)
 
 
 def _fit_channels(powers, proposals, budget, mixing, exclude, max_per_channel, min_gain,
@@ -496,7 +493,7 @@ def _fit_channels(powers, proposals, budget, mixing, exclude, max_per_channel, m
         basis = np.asarray(mixing, dtype=float).reshape(3, -1) ** 2
         for level in ("coarse", "fine"):
             lvs = [getattr(c, level) if c is not None else None for c in chans]
-            smoothed = [np.exp(lv.smoothed_log) if lv is not None else None for lv in lvs]
+            smoothed = [rp.exp(lv.smoothed_log) if lv is not None else None for lv in lvs]
             rgb = [sum(basis[r, k] * s for k, s in enumerate(smoothed) if s is not None)
                    for r in range(3)]
             for k, c in enumerate(chans):
@@ -561,7 +558,7 @@ def _fit_channels(powers, proposals, budget, mixing, exclude, max_per_channel, m
             out.append(None)
             continue
         thetas, centred = fc
-        keep = np.exp(thetas[:, 0]) >= MIN_SHARE * c.variance
+        keep = rp.exp(thetas[:, 0]) >= MIN_SHARE * c.variance
         if not keep.any():
             keep[np.argmax(thetas[:, 0])] = True
         thetas, centred = thetas[keep], centred[keep]

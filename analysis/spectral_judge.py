@@ -17,6 +17,7 @@ its cost.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import numpy as np
@@ -24,6 +25,7 @@ import numpy as np
 from mi_gabor.descriptor import CosineWave
 from mi_gabor.measure import LOG_FLOOR, crop_size, welch_spectrum
 
+from . import reproducible as rp
 from .spectral_model import HANN_WIDENING, SpectralGrid
 
 
@@ -47,7 +49,7 @@ class Judge:
                  cosines: Sequence[Sequence[CosineWave]], gray: bool = False):
         values = np.asarray(channels, dtype=float)
         self.mixing = np.asarray(mixing, dtype=float).reshape(3, -1)
-        rgb = values @ self.mixing.T
+        rgb = np.einsum("...k,rk->...r", values, self.mixing)
         if gray:
             rgb = rgb[..., :1]
         self.rgb_channels = rgb.shape[2]
@@ -59,7 +61,7 @@ class Judge:
         nz[0, 0] = False
         self._nz = nz
         self._floor = LOG_FLOOR * self.target[:, nz].mean(axis=1) + 1e-20
-        self._log_target = np.log10(self.target[:, nz] + self._floor[:, None])
+        self._log_target = rp.log10(self.target[:, nz] + self._floor[:, None])
         self._target_norm = self.target[:, nz] / self.target[:, nz].sum(axis=1)[:, None]
         self._weights = (self.mixing**2)[: self.rgb_channels]  # (C, n)
         # A channel with cosine waves is not a Gaussian field (nor is H the Gaussian's
@@ -105,12 +107,12 @@ class Judge:
             fwd.append((cache, lin, var, a, state))
             total += self._weights[:, k, None, None] * out[None]
         m = total[:, self._nz] + self._floor[:, None]
-        diff = np.log10(m) - self._log_target
+        diff = rp.log10(m) - self._log_target
         rms = np.sqrt(np.mean(diff**2, axis=1))
         value = float(np.mean(rms))
         dm = np.zeros_like(total)
         dm[:, self._nz] = (diff / (np.maximum(rms, 1e-12)[:, None] * diff.shape[1] * len(rms))
-                           / (m * np.log(10.0)))
+                           / (m * math.log(10.0)))
         if tv_weight > 0:
             # + tv_weight * mean_r TV_r, TV_r = 0.5 sum_f |m_f / S - t_f|, S = sum_f m_f.
             raw = total[:, self._nz]
@@ -126,7 +128,7 @@ class Judge:
                 grads.append(np.zeros((0, 6)))
                 continue
             cache, lin, var, a, state = f
-            g = np.tensordot(self._weights[:, k], dm, axes=1)
+            g = np.einsum("r,rij->ij", self._weights[:, k], dm)
             if not len(a):
                 grads.append(self.grid.gradient(cache, np.fft.fftshift(g)))
                 continue
@@ -182,7 +184,7 @@ class Judge:
             if s is not None:
                 total += self._weights[:, k, None, None] * s[None]
         m = total[:, self._nz]
-        lm = np.log10(m + self._floor[:, None])
+        lm = rp.log10(m + self._floor[:, None])
         log_d = float(np.mean(np.sqrt(np.mean((self._log_target - lm) ** 2, axis=1))))
         sums = m.sum(axis=1)
         if np.any(sums <= 0):
@@ -200,7 +202,8 @@ def _cosine_welch(wave: CosineWave, c: int) -> np.ndarray:
     k = np.fft.fftfreq(c) * c
 
     def transform(offset: np.ndarray) -> np.ndarray:
-        return np.abs(np.exp(-2j * np.pi * np.outer(offset, n) / c) @ win) ** 2
+        return np.abs(np.einsum("kn,n->k", np.exp(-2j * np.pi * np.outer(offset, n) / c),
+                                win)) ** 2
 
     fx, fy = wave.frequency
     s = np.zeros((c, c))
@@ -227,7 +230,7 @@ def _hermite_coefficients(values: np.ndarray, order: int = 8) -> np.ndarray:
     v = np.sort(np.asarray(values, dtype=float).ravel())
     if v.size < 2 or v[-1] == v[0]:
         return np.zeros(0)
-    z, w = np.polynomial.hermite_e.hermegauss(64)
+    z, w = rp.hermegauss(64)
     w = w / w.sum()
     g = np.interp(ndtr(z) * v.size - 0.5, np.arange(v.size), v)
     coef = np.empty(order)

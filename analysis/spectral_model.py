@@ -35,15 +35,22 @@ import numpy as np
 from mi_gabor.descriptor import GaborNoise
 from mi_gabor.measure import frequency_grid
 
+from . import reproducible as rp
+
 #: Variance (bins^2, per axis) of the kernel that a Hann window puts on an expected
 #: periodogram: its DFT is (-1/4, 1/2, -1/4), so E|X_w(k)|^2 / sum(w^2) is the spectrum
 #: smoothed by (1/6, 2/3, 1/6), of variance 1/3.
 HANN_WIDENING = 1.0 / 3.0
 #: Parameters per noise in a packed vector.
 N_PARAMS = 6
-#: Terms narrower than this (standard deviation, cycles per pixel) are evaluated at
-#: their nearest periodic image only: the next is at least 1/2 away, exp(-25) down.
+#: Along an axis where a term's marginal standard deviation is below this (cycles per
+#: pixel) it is evaluated at its nearest periodic image only: the next is at least 1/2
+#: away, exp(-25) down.
 NARROW = 0.07
+#: Offsets (x, y) of the periodic images evaluated, by how many per axis (1 or 3).
+_IMAGES = {(nx, ny): np.array([[i, j] for i in ((-1.0, 0.0, 1.0) if nx == 3 else (0.0,))
+                               for j in ((-1.0, 0.0, 1.0) if ny == 3 else (0.0,))])
+           for nx in (1, 3) for ny in (1, 3)}
 #: A term is evaluated within this many (marginal) standard deviations of its centre
 #: when that window is under half the grid: exp(-4.5^2 / 2) = 4e-5 of its peak is left
 #: out, below the fit's floor (1e-3 of the channel's mean power) for any term.
@@ -106,9 +113,11 @@ class SpectralGrid:
     Every Gaussian term of every noise is evaluated at once on the whole grid (one
     array of shape ``(terms, H, W)``: the fit's loss is called hundreds of times, and
     numpy's per-call overhead, not arithmetic, was its cost). The aliases are the
-    periodic images: a term of standard deviation at most ``NARROW`` cycles per pixel
-    is evaluated at its nearest image only (the next is at least 1/2 away, ``exp(-25)``
-    of the peak), a wider one at the 3 x 3 images around it.
+    periodic images: along an axis where a term's marginal standard deviation is at
+    most ``NARROW`` cycles per pixel it is evaluated at its nearest image only (the next
+    is at least 1/2 away, ``exp(-25)`` of the peak), along a wider one at the images one
+    period to either side too (3 or 3 x 3 images). The Gaussians go through
+    :func:`.reproducible.exp_neg`, which gives the same bits on every CPU.
 
     Parameters
     ----------
@@ -155,12 +164,12 @@ class SpectralGrid:
         k = len(th)
         if k == 0:
             return np.zeros(self.shape), None
-        v = np.exp(th[:, 0])
+        v = rp.exp(th[:, 0])
         cx, cy = th[:, 1], th[:, 2]
-        s1, s2 = np.exp(th[:, 3]), np.exp(th[:, 4])
+        s1, s2 = rp.exp(th[:, 3]), rp.exp(th[:, 4])
         c, s = np.cos(th[:, 5]), np.sin(th[:, 5])
         w1, w2 = c * cx + s * cy, -s * cx + c * cy
-        e = np.exp(-0.5 * ((w1 / s1) ** 2 + (w2 / s2) ** 2))
+        e = rp.exp(-0.5 * ((w1 / s1) ** 2 + (w2 / s2) ** 2))
         z = 2.0 + 2.0 * e
         # The shape that the grid sees (widened by pooling); e is the noise's own.
         t1 = np.sqrt(s1 * s1 + self.widening)
@@ -181,17 +190,18 @@ class SpectralGrid:
         owner = np.array(owner)
         sign = np.array(sign)
         coef = np.array(coef)
-        # Periodic images: wide terms get the 3 x 3 around the nearest one.
-        wide = np.maximum(t1, t2)[owner] > NARROW
+        # Periodic images: a wide term also gets the images one period away along each
+        # axis where its marginal standard deviation exceeds NARROW (an image one period
+        # away is at least 1/2 from every bin, more than 7 such deviations otherwise).
+        sdx = np.sqrt(c * c * t1 * t1 + s * s * t2 * t2)[owner]
+        sdy = np.sqrt(s * s * t1 * t1 + c * c * t2 * t2)[owner]
+        ax = np.where(sdx > NARROW, 3, 1)
+        ay = np.where(sdy > NARROW, 3, 1)
         ox = np.zeros(len(owner))
         oy = np.zeros(len(owner))
-        if wide.any():
-            rep = np.where(wide, 9, 1)
-            owner, sign, coef = (np.repeat(a, rep) for a in (owner, sign, coef))
-            offs = np.concatenate([
-                np.array([[i, j] for i in (-1.0, 0.0, 1.0) for j in (-1.0, 0.0, 1.0)])
-                if wd else np.zeros((1, 2)) for wd in wide
-            ])
+        if np.any(ax * ay > 1):
+            owner, sign, coef = (np.repeat(a, ax * ay) for a in (owner, sign, coef))
+            offs = np.concatenate([_IMAGES[nx, ny] for nx, ny in zip(ax, ay)])
             ox, oy = offs[:, 0], offs[:, 1]
         mx, my = sign * cx[owner], sign * cy[owner]
         # q = u1^2 / t1^2 + u2^2 / t2^2 = A dx^2 + 2 B dx dy + C dy^2: the terms in dx
@@ -201,7 +211,7 @@ class SpectralGrid:
         qa = ct * ct * it1 + st * st * it2
         qc = st * st * it1 + ct * ct * it2
         qb = ct * st * (it1 - it2)
-        lognorm = -np.log(2.0 * math.pi * t1 * t2)[owner]
+        norm = (1.0 / (2.0 * math.pi * t1 * t2))[owner]
         amp = (v / z)[owner] * coef
         h, w = self.shape
         # A narrow term is evaluated on a window of WINDOW_REACH marginal standard
@@ -231,13 +241,15 @@ class SpectralGrid:
             dy = fy - my[sel, None]
             dy = dy - np.round(dy) + oy[sel, None]
             ex = (-0.5 * qa[sel])[:, None] * dx * dx
-            ey = (-0.5 * qc[sel])[:, None] * dy * dy + lognorm[sel, None]
+            ey = (-0.5 * qc[sel])[:, None] * dy * dy
             g = np.multiply((-qb[sel])[:, None, None] * dy[:, :, None], dx[:, None, :])
             g += ex[:, None, :]
             g += ey[:, :, None]
-            np.exp(g, out=g)
+            # e^(-q/2) <= 1 (the normalisation apart: exp_neg needs its argument <= 0).
+            g = rp.exp_neg(g)
+            g *= norm[sel, None, None]
             if cols is None:
-                out += np.tensordot(amp[sel], g, axes=1).ravel()
+                out += np.einsum("k,kij->ij", amp[sel], g).ravel()
                 flat = None
             else:
                 flat = (rows[:, :, None] * w + cols[:, None, :]).ravel()
@@ -278,7 +290,7 @@ class SpectralGrid:
             srg[sel] = row.sum(axis=1)
             x1[sel], x2[sel] = (col * dx).sum(axis=1), (col * dx * dx).sum(axis=1)
             y1[sel], y2[sel] = (row * dy).sum(axis=1), (row * dy * dy).sum(axis=1)
-            xy[sel] = (np.matmul(rg, dx[:, :, None])[:, :, 0] * dy).sum(axis=1)
+            xy[sel] = (np.einsum("kij,kj->ki", rg, dx) * dy).sum(axis=1)
         ct, st = c[owner], s[owner]
         r_u1 = ct * x1 + st * y1
         r_u2 = ct * y1 - st * x1

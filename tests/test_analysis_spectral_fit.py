@@ -204,10 +204,11 @@ def test_paper_method_reproduces_its_descriptors():
     for a, b in zip(ref.channels, got.channels):
         assert len(a.noises) == len(b.noises) and a.cosines == b.cosines
         for n, m in zip(a.noises, b.noises):
-            # The file holds float32 values.
+            # The file holds float32 values. A zero-frequency noise has no orientation
+            # (atan2 of signed zeros; the file has pi there, the analysis now writes 0).
             def geometry(x):
-                return np.float32([x.frequency, x.orientation, *x.scale, x.rotation,
-                                   x.bandwidth])
+                return np.float32([x.frequency, x.orientation if x.frequency else 0.0,
+                                   *x.scale, x.rotation, x.bandwidth])
 
             assert np.array_equal(geometry(n), geometry(m))
             assert m.weight == pytest.approx(n.weight, rel=0.2)
