@@ -62,7 +62,7 @@ class Result:
 
 
 def _dot(a: np.ndarray, b: np.ndarray) -> float:
-    return float(np.sum(a * b))
+    return float(np.add.reduce(a * b))
 
 
 def minimize(
@@ -203,21 +203,12 @@ class _Box:
         return float(np.max(np.abs(pg))) if pg.size else 0.0
 
     def max_step(self, x, d) -> float:
-        """Largest step along ``d`` from ``x`` inside the box (the line search's bound)."""
-        stp = _BIG
-        down = self.has_lo & (d < 0.0)
-        up = self.has_hi & (d > 0.0)
-        if down.any():
-            gap = self.lo[down] - x[down]
-            if np.any(gap >= 0.0):
-                return 0.0
-            stp = min(stp, float(np.min(gap / d[down])))
-        if up.any():
-            gap = self.hi[up] - x[up]
-            if np.any(gap <= 0.0):
-                return 0.0
-            stp = min(stp, float(np.min(gap / d[up])))
-        return stp
+        """Largest step along ``d`` from ``x`` inside the box (the line search's bound):
+        0 if ``d`` leaves the box at once."""
+        with np.errstate(divide="ignore", invalid="ignore"):
+            r = np.where(d < 0.0, (self.lo - x) / d, np.where(d > 0.0, (self.hi - x) / d, np.inf))
+        m = float(r.min()) if r.size else np.inf  # an infinite bound gives inf
+        return 0.0 if m <= 0.0 else min(m, _BIG)
 
 
 class _Memory:
@@ -272,26 +263,20 @@ class _Memory:
 
     def _factor(self) -> bool:
         col, th = self.col, self.theta
-        d = np.diag(self.SY).copy()
+        d = self.SY.diagonal()
         dinv = 1.0 / d
-        L = np.tril(self.SY, -1)
+        L = self.SY * _strict_lower(col)
         LD = L * dinv  # L D^-1
-        Tinv = _spd_inverse(th * self.SS + np.einsum("ik,jk->ij", LD, L))
-        Rinv = self.Rinv
-        if Tinv is None or not np.all(np.isfinite(Rinv)):
+        Tinv = _spd_solve(th * self.SS + _mm(LD, L.T), np.eye(col))
+        Rinv = self.Rinv  # (finite: s . y > 0 for every pair kept)
+        if Tinv is None:
             return False
-        TLD = np.einsum("ij,jk->ik", Tinv, LD)  # T^-1 L D^-1
-        M = np.empty((2 * col, 2 * col))
-        M[:col, :col] = np.einsum("ji,jk->ik", LD, TLD)
-        M[:col, :col][np.diag_indices(col)] -= dinv
-        M[:col, col:] = TLD.T
-        M[col:, :col] = TLD
-        M[col:, col:] = Tinv
-        self.M = M
-        gam = 1.0 / th
-        mid = gam * self.YY
-        mid[np.diag_indices(col)] += d
-        self.A11 = np.einsum("ji,jk,kl->il", Rinv, mid, Rinv)
+        TLD = _mm(Tinv, LD)  # T^-1 L D^-1
+        top = _mm(LD.T, TLD) - np.diag(dinv)
+        self.M = np.concatenate([np.concatenate([top, TLD.T], 1),
+                                 np.concatenate([TLD, Tinv], 1)], 0)
+        mid = self.YY / th + np.diag(d)
+        self.A11 = _mm(Rinv.T, _mm(mid, Rinv))
         return True
 
     def wt(self, v: np.ndarray) -> np.ndarray:
@@ -311,12 +296,12 @@ class _Memory:
 
     def mv(self, v: np.ndarray) -> np.ndarray:
         """``M v``."""
-        return np.einsum("ij,j->i", self.M, v)
+        return np.add.reduce(self.M * v, 1)
 
     def middle_inverse(self) -> np.ndarray:
         """``M^-1 = [-D, L^T; L, theta S^T S]``."""
         col = self.col
-        L = np.tril(self.SY, -1)
+        L = self.SY * _strict_lower(col)
         K = np.empty((2 * col, 2 * col))
         K[:col, :col] = -np.diag(np.diag(self.SY))
         K[:col, col:] = L.T
@@ -327,12 +312,44 @@ class _Memory:
     def inverse_times(self, v: np.ndarray) -> np.ndarray:
         """``H v = B^-1 v`` (compact form); ``v`` of shape (n,) or (n, k)."""
         gam = 1.0 / self.theta
-        a = np.einsum("kn,n...->k...", self.S, v)
-        b = gam * np.einsum("kn,n...->k...", self.Y, v)
-        u1 = np.einsum("kl,l...->k...", self.A11, a) - np.einsum("lk,l...->k...", self.Rinv, b)
-        u2 = -np.einsum("kl,l...->k...", self.Rinv, a)
-        return (gam * v + np.einsum("k...,kn->n...", u1, self.S)
-                + gam * np.einsum("k...,kn->n...", u2, self.Y))
+        if v.ndim == 1:
+            a = np.add.reduce(self.S * v, 1)
+            b = gam * np.add.reduce(self.Y * v, 1)
+            u1 = np.add.reduce(self.A11 * a, 1) - np.add.reduce(self.Rinv.T * b, 1)
+            u2 = -np.add.reduce(self.Rinv * a, 1)
+            return (gam * v + np.add.reduce(u1[:, None] * self.S, 0)
+                    + gam * np.add.reduce(u2[:, None] * self.Y, 0))
+        a = _mm(self.S, v)
+        b = gam * _mm(self.Y, v)
+        u1 = _mm(self.A11, a) - _mm(self.Rinv.T, b)
+        u2 = -_mm(self.Rinv, a)
+        return gam * v + _mm(self.S.T, u1) + gam * _mm(self.Y.T, u2)
+
+    def inverse_columns(self, idx: np.ndarray) -> np.ndarray:
+        """Columns ``idx`` of ``H``, shape (n, len(idx))."""
+        gam = 1.0 / self.theta
+        a = self.S[:, idx]
+        u1 = _mm(self.A11, a) - gam * _mm(self.Rinv.T, self.Y[:, idx])
+        u2 = -_mm(self.Rinv, a)
+        out = _mm(self.S.T, u1) + gam * _mm(self.Y.T, u2)
+        out[idx, np.arange(len(idx))] += gam
+        return out
+
+
+def _mm(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``a @ b`` of small matrices as a broadcast product summed in order (no BLAS;
+    faster than einsum at these sizes)."""
+    return np.add.reduce(a[:, :, None] * b[None, :, :], 1)
+
+
+_LOWER: dict[int, np.ndarray] = {}
+
+
+def _strict_lower(n: int) -> np.ndarray:
+    """The strictly lower triangle's mask (as 0 / 1), n x n."""
+    if n not in _LOWER:
+        _LOWER[n] = np.tri(n, n, -1)
+    return _LOWER[n]
 
 
 def _bordered(a: np.ndarray, row: np.ndarray, col: np.ndarray, corner: float) -> np.ndarray:
@@ -346,11 +363,14 @@ def _bordered(a: np.ndarray, row: np.ndarray, col: np.ndarray, corner: float) ->
     return out
 
 
-def _spd_inverse(a: np.ndarray) -> np.ndarray | None:
-    """Inverse of a small symmetric positive-definite matrix by Gauss-Jordan without
-    pivoting (numpy rows, no LAPACK); None if a pivot is not positive."""
+def _spd_solve(a: np.ndarray, b: np.ndarray) -> np.ndarray | None:
+    """``a^-1 b`` for a small symmetric positive-definite ``a`` (``b`` a vector or a
+    matrix) by Gauss-Jordan without pivoting, numpy rows (no LAPACK); None if a pivot
+    is not positive."""
     n = len(a)
-    A = np.concatenate([np.array(a, dtype=float), np.eye(n)], axis=1)
+    if n == 1:
+        return b / a[0, 0] if a[0, 0] > 0.0 else None
+    A = np.concatenate([a, b.reshape(n, -1)], axis=1)
     for k in range(n):
         piv = A[k, k]
         if not piv > 0.0:
@@ -358,7 +378,7 @@ def _spd_inverse(a: np.ndarray) -> np.ndarray | None:
         row = A[k] / piv
         A -= np.multiply.outer(A[:, k], row)
         A[k] = row
-    return A[:, n:]
+    return A[:, n:].reshape(b.shape)
 
 
 def _cauchy(x, g, box: _Box, mem: _Memory):
@@ -366,27 +386,22 @@ def _cauchy(x, g, box: _Box, mem: _Memory):
     free there (cauchy)."""
     n = x.size
     neg = -g
-    at_lo = box.has_lo & (x - box.lo <= 0.0)
-    at_hi = box.has_hi & (box.hi - x <= 0.0)
-    inner = box.bounded & ~box.fixed
-    # At a bound the gradient pushes against: held there; the rest is free, but a
-    # bounded variable with a zero gradient does not move along the path either.
-    active = box.fixed | (inner & ((at_lo & (neg <= 0.0)) | (~at_lo & at_hi & (neg >= 0.0))))
-    held = active | (inner & ~at_lo & ~at_hi & (neg == 0.0))
+    gap_lo, gap_hi = x - box.lo, box.hi - x  # inf where there is no bound
+    # At a bound the gradient pushes against: held there (lo == hi: always); the rest
+    # is free, but a bounded variable with a zero gradient does not move along the path.
+    active = box.fixed | ((gap_lo <= 0.0) & (neg <= 0.0)) | ((gap_hi <= 0.0) & (neg >= 0.0))
+    held = active | (box.bounded & (neg == 0.0))
     d = np.where(held, 0.0, neg)
-    moving = ~held
-    # Breakpoints: where a moving variable meets its bound along d.
-    to_lo = moving & box.has_lo & (neg < 0.0)
-    to_hi = moving & ~to_lo & box.has_hi & (neg > 0.0)
+    # Breakpoints: where a moving variable meets its bound along d (inf: never).
     with np.errstate(divide="ignore", invalid="ignore"):
-        t = np.where(to_lo, (x - box.lo) / -neg, np.where(to_hi, (box.hi - x) / neg, np.inf))
-    breaks = np.flatnonzero(to_lo | to_hi)
-    unbounded_moving = moving & ~(to_lo | to_hi)
-    bnded = not bool(np.any(unbounded_moving & (neg != 0.0)))
+        t = np.where(neg < 0.0, gap_lo / -neg, np.where(neg > 0.0, gap_hi / neg, np.inf))
+    t[held] = np.inf
+    breaks = np.flatnonzero(t < np.inf)
+    bnded = not bool(np.any((t == np.inf) & (d != 0.0)))
     free = ~active
     xc = x.copy()
     col = mem.col
-    if not len(breaks) and not unbounded_moving.any():
+    if held.all():
         return xc, np.zeros(2 * col), free
     theta = mem.theta
     f1 = -_dot(d, d)
@@ -399,7 +414,7 @@ def _cauchy(x, g, box: _Box, mem: _Memory):
     dtm = -f1 / f2
     tsum = 0.0
     all_fixed = False
-    if len(breaks):
+    if len(breaks) and dtm >= float(t[breaks].min()):  # (else it stops before the first)
         order = breaks[np.argsort(t[breaks], kind="stable")]
         nleft = len(order)
         tj = 0.0
@@ -469,10 +484,8 @@ def _subspace(x, g, xc, c, free: np.ndarray, box: _Box, mem: _Memory) -> np.ndar
             q = np.zeros_like(x)
             q[idx] = r
             hq = mem.inverse_times(q)
-            unit = np.zeros((x.size, len(held)))
-            unit[held, np.arange(len(held))] = 1.0
-            ha = mem.inverse_times(unit)  # columns H e_a
-            lam = _solve(ha[held], hq[held])
+            ha = mem.inverse_columns(held)  # columns H e_a
+            lam = _spd_solve(ha[held], hq[held])  # (H_AA: a principal block of H > 0)
             du[idx] = hq[idx] if lam is None else hq[idx] - np.einsum("fa,a->f", ha[idx], lam)
         else:
             # (Z^T B Z)^-1 r = r / theta + U (M^-1 - U^T U / theta)^-1 U^T r / theta^2,
@@ -597,9 +610,18 @@ class _LineSearch:
         return stp, "FG"
 
 
-def _root(v: float) -> float:
-    """sqrt, NaN below 0 (as C's: the step that follows is then fmax'ed away)."""
-    return math.sqrt(v) if v >= 0.0 else math.nan
+def _cubic(fa: float, da: float, ta: float, fb: float, db: float, tb: float,
+           clamp: bool = False) -> tuple[float, float]:
+    """``theta`` and ``|gamma|`` of the cubic through values ``fa``, ``fb`` and slopes
+    ``da``, ``db`` at steps ``ta``, ``tb`` (dcstep's scaled form). A negative
+    discriminant gives NaN (as C's sqrt: the step that follows is then fmax'ed away),
+    or 0 with ``clamp``."""
+    theta = 3.0 * (fa - fb) / (tb - ta) + da + db
+    s = max(abs(theta), abs(da), abs(db))
+    disc = (theta / s) ** 2 - (da / s) * (db / s)
+    if clamp:
+        disc = max(0.0, disc)
+    return theta, s * math.sqrt(disc) if disc >= 0.0 else math.nan
 
 
 def _fmax(a: float, b: float) -> float:
@@ -616,9 +638,7 @@ def _dcstep(stx, fx, dx, sty, fy, dy, stp, fp, dp, brackt, stpmin, stpmax):
     interval of uncertainty (MINPACK-2 dcstep)."""
     sgnd = dp * math.copysign(1.0, dx)
     if fp > fx:  # higher value: the minimum is bracketed
-        theta = 3.0 * (fx - fp) / (stp - stx) + dx + dp
-        s = max(abs(theta), abs(dx), abs(dp))
-        gamma = s * _root((theta / s) ** 2 - (dx / s) * (dp / s))
+        theta, gamma = _cubic(fx, dx, stx, fp, dp, stp)
         if stp < stx:
             gamma = -gamma
         p = (gamma - dx) + theta
@@ -628,9 +648,7 @@ def _dcstep(stx, fx, dx, sty, fy, dy, stp, fp, dp, brackt, stpmin, stpmax):
         stpf = stpc if abs(stpc - stx) < abs(stpq - stx) else stpc + (stpq - stpc) / 2.0
         brackt = True
     elif sgnd < 0.0:  # lower value, slopes of opposite signs: bracketed
-        theta = 3.0 * (fx - fp) / (stp - stx) + dx + dp
-        s = max(abs(theta), abs(dx), abs(dp))
-        gamma = s * _root((theta / s) ** 2 - (dx / s) * (dp / s))
+        theta, gamma = _cubic(fx, dx, stx, fp, dp, stp)
         if stp > stx:
             gamma = -gamma
         p = (gamma - dp) + theta
@@ -640,9 +658,8 @@ def _dcstep(stx, fx, dx, sty, fy, dy, stp, fp, dp, brackt, stpmin, stpmax):
         stpf = stpc if abs(stpc - stp) > abs(stpq - stp) else stpq
         brackt = True
     elif abs(dp) < abs(dx):  # lower value, same signs, the slope's size decreases
-        theta = 3.0 * (fx - fp) / (stp - stx) + dx + dp
-        s = max(abs(theta), abs(dx), abs(dp))
-        gamma = s * math.sqrt(max(0.0, (theta / s) ** 2 - (dx / s) * (dp / s)))
+        # (gamma = 0 only where the cubic does not tend to infinity along the step)
+        theta, gamma = _cubic(fx, dx, stx, fp, dp, stp, clamp=True)
         if stp > stx:
             gamma = -gamma
         p = (gamma - dp) + theta
@@ -666,9 +683,7 @@ def _dcstep(stx, fx, dx, sty, fy, dy, stp, fp, dp, brackt, stpmin, stpmax):
             stpf = _fmax(stpmin, _fmin(stpmax, stpf))
     else:  # lower value, same signs, the slope does not decrease
         if brackt:
-            theta = 3.0 * (fp - fy) / (sty - stp) + dy + dp
-            s = max(abs(theta), abs(dy), abs(dp))
-            gamma = s * _root((theta / s) ** 2 - (dy / s) * (dp / s))
+            theta, gamma = _cubic(fp, dp, stp, fy, dy, sty)
             if stp > sty:
                 gamma = -gamma
             p = (gamma - dp) + theta

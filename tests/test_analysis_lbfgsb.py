@@ -74,3 +74,15 @@ def test_stops_where_asked():
     assert start.nit == 0 and start.message.startswith("CONVERGENCE")
     with pytest.raises(ValueError, match="bound"):
         minimize(_rosenbrock, x0, [(1.0, 0.0)] * 4)
+
+
+def test_a_free_variable_with_a_zero_gradient_stays_put():
+    # x1 does not enter f: its gradient is exactly 0 (-g is -0.0), which must not read
+    # as a breakpoint at -inf along the Cauchy path (it did once: NaN steps).
+    def f(x):
+        return (x[0] - 2.0) ** 2 + (x[2] + 1.0) ** 2, np.array([2 * (x[0] - 2.0), 0.0,
+                                                              2 * (x[2] + 1.0)])
+
+    got = minimize(f, np.array([0.0, 0.3, 0.0]), [(-1.0, 1.0), (None, None), (-0.5, None)])
+    assert np.all(np.isfinite(got.x)) and got.message.startswith("CONVERGENCE")
+    assert got.x.tolist() == [1.0, 0.3, -0.5]
