@@ -100,21 +100,19 @@ def log(x):
 
 def sum_log(x: np.ndarray) -> float:
     """``sum(log(x))`` of positive values, without a logarithm per value: the exponents
-    of ``frexp`` summed exactly, the mantissas multiplied pairwise (renormalised every
-    four halvings), one ``math.log`` at the end. Relative error about ``n`` ulp."""
+    of ``frexp`` summed exactly, the mantissas (in [1/2, 1)) multiplied 32 at a time
+    (``np.prod`` multiplies in order) and renormalised, one ``math.log`` at the end.
+    Relative error about ``n`` ulp."""
     m, e = np.frexp(np.asarray(x, dtype=np.float64).ravel())
     if not np.all(m > 0.0):
         raise ValueError("sum_log: values must be positive")
     total = int(e.sum())
-    rounds = 0
     while m.size > 1:
-        if m.size % 2:
-            m = np.append(m, 1.0)
-        m = m[0::2] * m[1::2]
-        rounds += 1
-        if rounds % 4 == 0 or m.size == 1:
-            m, e = np.frexp(m)
-            total += int(e.sum())
+        pad = -m.size % 32
+        if pad:
+            m = np.concatenate([m, np.ones(pad)])
+        m, e = np.frexp(np.prod(m.reshape(-1, 32), axis=1))  # each >= 2^-32
+        total += int(e.sum())
     return math.log(float(m[0])) + total * _LN2
 
 
@@ -122,16 +120,17 @@ def sum_log(x: np.ndarray) -> float:
 _LN2 = math.log(2.0)
 
 
-def exp_neg(x: np.ndarray) -> np.ndarray:
+def exp_neg(x: np.ndarray, half: bool = False) -> np.ndarray:
     """``e^x`` for ``x <= 0`` (any float array), as ``(1 + t) / (1 - t)``, ``t =
-    tanh(x / 2)``.
+    tanh(x / 2)``; with ``half``, ``x`` is that half exponent already (``e^(2 x)``, one
+    pass fewer).
 
     The absolute error is at most 2^-52 (the relative error grows as ``e^x`` shrinks:
     4e-14 at ``e^x = 10^-3``), and the result is 0 below about -37: for sums of Gaussian
-    densities, whose tails need no relative accuracy. 4 numpy passes and a ``tanh``:
-    4x numpy's own ``exp`` on AVX-512, 2x on AVX2.
+    densities, whose tails need no relative accuracy. 3 or 4 numpy passes and a
+    ``tanh``: about 4x numpy's own ``exp`` on AVX-512, 2x on AVX2.
     """
-    t = np.tanh(np.multiply(x, 0.5, dtype=np.float64))
+    t = np.tanh(np.asarray(x, dtype=np.float64) if half else np.multiply(x, 0.5))
     den = 1.0 - t
     t += 1.0
     t /= den

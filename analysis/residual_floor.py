@@ -68,7 +68,7 @@ def residual_floor(
         cov = rp.matmul(vecs * np.clip(vals, MIN_RADIUS_BINS**2, None), vecs.T)
     for _ in range(FLOOR_FIT_STEPS):
         inv = rp.inv(cov)
-        g = rp.exp(-0.5 * np.einsum("ik,ij,jk->k", pts, inv, pts))
+        g = rp.exp_neg(-0.5 * np.einsum("ik,ij,jk->k", pts, inv, pts))
         if not g.sum() > 0:
             break
         vals, vecs = rp.eigh(cov + target - moments(g))
@@ -90,7 +90,7 @@ def blob_share(sigma: Ellipse, region: np.ndarray) -> float:
     for sign in (1.0, -1.0):
         dx = x - w // 2 - sign * sigma.centre[0]
         dy = y - h // 2 - sign * sigma.centre[1]
-        density += rp.exp(-0.5 * (inv[0, 0] * dx * dx + 2 * inv[0, 1] * dx * dy
-                                  + inv[1, 1] * dy * dy))
+        density += rp.exp_neg(-0.5 * (inv[0, 0] * dx * dx + 2 * inv[0, 1] * dx * dy
+                                      + inv[1, 1] * dy * dy))
     total = density.sum()
     return float(density[region].sum() / total) if total > 0 else 0.0

@@ -89,7 +89,7 @@ def blur_kernel(side: int, blur_bins: float) -> np.ndarray:
     window = np.abs(dtft) ** 2
     gauss = np.zeros(n)
     for wrap in range(-2, 3):  # periodic Gaussian
-        gauss += rp.exp(-0.5 * ((nu + wrap * side) / max(blur_bins, 1e-6)) ** 2)
+        gauss += rp.exp_neg(-0.5 * ((nu + wrap * side) / max(blur_bins, 1e-6)) ** 2)
     total = np.real(np.fft.ifft(np.fft.fft(gauss) * np.fft.fft(window)))
     out = np.maximum(total[::_OVERSAMPLE], 0.0)
     return out / out.sum()

@@ -43,18 +43,20 @@ from . import reproducible as rp
 HANN_WIDENING = 1.0 / 3.0
 #: Parameters per noise in a packed vector.
 N_PARAMS = 6
-#: Along an axis where a term's marginal standard deviation is below this (cycles per
-#: pixel) it is evaluated at its nearest periodic image only: the next is at least 1/2
-#: away, exp(-25) down.
-NARROW = 0.07
-#: Offsets (x, y) of the periodic images evaluated, by how many per axis (1 or 3).
-_IMAGES = {(nx, ny): np.array([[i, j] for i in ((-1.0, 0.0, 1.0) if nx == 3 else (0.0,))
-                               for j in ((-1.0, 0.0, 1.0) if ny == 3 else (0.0,))])
-           for nx in (1, 3) for ny in (1, 3)}
 #: A term is evaluated within this many (marginal) standard deviations of its centre
 #: when that window is under half the grid: exp(-4.5^2 / 2) = 4e-5 of its peak is left
 #: out, below the fit's floor (1e-3 of the channel's mean power) for any term.
 WINDOW_REACH = 4.5
+#: Along an axis where a term's marginal standard deviation is below this (cycles per
+#: pixel) it is evaluated at its nearest periodic image only: the next is at least 1/2
+#: away, WINDOW_REACH deviations (below: what the windows leave out too). (It was 0.07,
+#: exp(-25) down, for all axes at once when the wider one exceeded it: 1.6x the images
+#: on carpet, a quarter of the spectral fit's time.)
+NARROW = 0.5 / WINDOW_REACH
+#: Offsets (x, y) of the periodic images evaluated, by how many per axis (1 or 3).
+_IMAGES = {(nx, ny): np.array([[i, j] for i in ((-1.0, 0.0, 1.0) if nx == 3 else (0.0,))
+                               for j in ((-1.0, 0.0, 1.0) if ny == 3 else (0.0,))])
+           for nx in (1, 3) for ny in (1, 3)}
 
 
 def noise_theta(noise: GaborNoise) -> np.ndarray:
@@ -115,8 +117,8 @@ class SpectralGrid:
     numpy's per-call overhead, not arithmetic, was its cost). The aliases are the
     periodic images: along an axis where a term's marginal standard deviation is at
     most ``NARROW`` cycles per pixel it is evaluated at its nearest image only (the next
-    is at least 1/2 away, ``exp(-25)`` of the peak), along a wider one at the images one
-    period to either side too (3 or 3 x 3 images). The Gaussians go through
+    is at least 1/2 away, ``WINDOW_REACH`` deviations), along a wider one at the images
+    one period to either side too (3 or 3 x 3 images). The Gaussians go through
     :func:`.reproducible.exp_neg`, which gives the same bits on every CPU.
 
     Parameters
@@ -240,23 +242,24 @@ class SpectralGrid:
             dx = dx - np.round(dx) + ox[sel, None]
             dy = fy - my[sel, None]
             dy = dy - np.round(dy) + oy[sel, None]
-            ex = (-0.5 * qa[sel])[:, None] * dx * dx
-            ey = (-0.5 * qc[sel])[:, None] * dy * dy
-            g = np.multiply((-qb[sel])[:, None, None] * dy[:, :, None], dx[:, None, :])
+            # g = e^(-q/2) <= 1, from its half exponent -q/4 (exp_neg's form); the
+            # normalisation stays outside (in the amplitudes and the gradient's sums).
+            ex = (-0.25 * qa[sel])[:, None] * dx * dx
+            ey = (-0.25 * qc[sel])[:, None] * dy * dy
+            g = np.multiply((-0.5 * qb[sel])[:, None, None] * dy[:, :, None], dx[:, None, :])
             g += ex[:, None, :]
             g += ey[:, :, None]
-            # e^(-q/2) <= 1 (the normalisation apart: exp_neg needs its argument <= 0).
-            g = rp.exp_neg(g)
-            g *= norm[sel, None, None]
+            g = rp.exp_neg(g, half=True)
+            an = amp[sel] * norm[sel]
             if cols is None:
-                out += np.einsum("k,kij->ij", amp[sel], g).ravel()
+                out += np.einsum("k,kij->ij", an, g).ravel()
                 flat = None
             else:
                 flat = (rows[:, :, None] * w + cols[:, None, :]).ravel()
-                out += np.bincount(flat, weights=(amp[sel, None, None] * g).ravel(),
+                out += np.bincount(flat, weights=(an[:, None, None] * g).ravel(),
                                    minlength=h * w)
             groups.append((sel, flat, g, dx, dy))
-        cache = (k, owner, sign, coef, groups, v, s1, s2, t1, t2, c, s, w1, w2, e, z)
+        cache = (k, owner, sign, coef, groups, v, s1, s2, t1, t2, c, s, w1, w2, e, z, norm)
         return out.reshape(h, w), cache
 
     def gradient(self, cache, weights: np.ndarray) -> np.ndarray:
@@ -274,7 +277,7 @@ class SpectralGrid:
         """
         if cache is None:
             return np.zeros((0, N_PARAMS))
-        k, owner, sign, coef, groups, v, s1, s2, t1, t2, c, s, w1, w2, e, z = cache
+        k, owner, sign, coef, groups, v, s1, s2, t1, t2, c, s, w1, w2, e, z, norm = cache
         n = len(owner)
         R = np.asarray(weights, dtype=float)
         srg, x1, x2, y1, y2, xy = (np.zeros(n) for _ in range(6))
@@ -291,6 +294,9 @@ class SpectralGrid:
             x1[sel], x2[sel] = (col * dx).sum(axis=1), (col * dx * dx).sum(axis=1)
             y1[sel], y2[sel] = (row * dy).sum(axis=1), (row * dy * dy).sum(axis=1)
             xy[sel] = (np.einsum("kij,kj->ki", rg, dx) * dy).sum(axis=1)
+        # g was without its normalisation (spectrum)
+        for m in (srg, x1, x2, y1, y2, xy):
+            m *= norm
         ct, st = c[owner], s[owner]
         r_u1 = ct * x1 + st * y1
         r_u2 = ct * y1 - st * x1

@@ -118,7 +118,7 @@ def test_loss_gradient_is_the_finite_difference(tv_weight):
 
 
 def test_judge_makes_the_fit_closer_and_extra_noises_are_bounded():
-    example = _noise_image(96, seed=0)
+    example = _noise_image(128, seed=0)
     power = symmetrize(hann_periodogram(example)[0])
     judge = Judge(example[..., None], np.ones((3, 1)), [[]], gray=True)
     (plain,) = fit_channels([power], [[]], budget=1)
@@ -133,7 +133,7 @@ def test_judge_makes_the_fit_closer_and_extra_noises_are_bounded():
 
 
 def test_extra_noises_stop_at_the_cap():
-    example = _noise_image(96, seed=0)
+    example = _noise_image(128, seed=0)
     power = symmetrize(hann_periodogram(example)[0])
     judge = Judge(example[..., None], np.ones((3, 1)), [[]], gray=True)
     asked = []
