@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import os
 
 import numpy as np
 
@@ -15,6 +16,21 @@ from mi_gabor.descriptor import (
     GaborNoise,
     HistogramMap,
 )
+
+#: The environment that runs this process's code as on a CPU with AVX2 and no AVX-512
+#: (issue 18; .ci/run runs the analysis and evaluator tests in it): OpenBLAS's Haswell
+#: kernels, numpy without its AVX-512 loops, Dr.Jit compiled for AVX2. On an AVX2 CPU it
+#: changes nothing.
+OTHER_CPU = {
+    "OPENBLAS_CORETYPE": "Haswell",
+    "NPY_DISABLE_CPU_FEATURES": "X86_V4 AVX512_ICL",
+    "MI_GABOR_LLVM_TARGET": "avx2",
+}
+
+
+def native_env() -> dict[str, str]:
+    """This process's environment without the variables of :data:`OTHER_CPU`."""
+    return {k: v for k, v in os.environ.items() if k not in OTHER_CPU}
 
 
 def gray_descriptor(noises, cosines=(), histogram=None, seed=1, size=64) -> Descriptor:

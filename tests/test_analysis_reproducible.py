@@ -11,7 +11,6 @@ machine the second process runs the same code, and the test still checks the acc
 from __future__ import annotations
 
 import math
-import os
 import subprocess
 import sys
 
@@ -21,12 +20,7 @@ from scipy import ndimage
 
 from mi_gabor.analysis import reproducible as rp
 
-#: What the emulated other CPU sets (see .ci/run).
-OTHER_CPU = {
-    "OPENBLAS_CORETYPE": "Haswell",
-    "NPY_DISABLE_CPU_FEATURES": "X86_V4 AVX512_ICL",
-    "MI_GABOR_LLVM_TARGET": "avx2",
-}
+from .helpers import OTHER_CPU, native_env
 
 
 def test_exp_and_log_are_the_c_librarys():
@@ -122,5 +116,5 @@ def _hash(env=None):
 
 
 def test_the_same_bits_under_another_cpus_kernels():
-    native = {k: v for k, v in os.environ.items() if k not in OTHER_CPU}
+    native = native_env()
     assert _hash(native) == _hash(dict(native, **OTHER_CPU))
