@@ -1,8 +1,14 @@
-"""Descriptors of a folder of examples: ``scenes/examples/*.png -> scenes/descriptors/``."""
+"""Descriptors of a folder of examples: ``scenes/examples/*.png -> scenes/descriptors/``.
+
+``python -m mi_gabor.analysis.bundle`` re-analyses the bundled examples into the bundled
+descriptors with the default analysis (what ``tests/test_bundled_descriptors.py`` checks
+them against, byte for byte, on this CPU and as on an AVX2 one).
+"""
 
 from __future__ import annotations
 
 import os
+import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -73,3 +79,30 @@ def bundle_examples(
         if progress is not None:
             progress(png.stem, (i + 1) / len(pngs))
     return rows
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m mi_gabor.analysis.bundle [EXAMPLES OUT]``: default analysis of every
+    example (default: the bundled ones, into the bundled descriptors' folder)."""
+    from mi_gabor import scenes
+    from mi_gabor.variant import ensure_variant
+
+    args = sys.argv[1:] if argv is None else argv
+    if len(args) not in (0, 2):
+        print("usage: python -m mi_gabor.analysis.bundle [EXAMPLES_DIR OUT_DIR]",
+              file=sys.stderr)
+        return 2
+    src, dst = args or (scenes.root() / "examples", scenes.root() / "descriptors")
+    ensure_variant()
+    try:
+        rows = bundle_examples(src, dst)
+    except MiGaborError as e:
+        print(f"bundle: {e}", file=sys.stderr)
+        return 1
+    for r in rows:
+        print(f"wrote {r['path']} ({r['size']}, noises {r['noises']}, {r['seconds']:.1f} s)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
