@@ -50,8 +50,8 @@ WINDOW_REACH = 4.5
 #: Along an axis where a term's marginal standard deviation is below this (cycles per
 #: pixel) it is evaluated at its nearest periodic image only: the next is at least 1/2
 #: away, WINDOW_REACH deviations (below: what the windows leave out too). (It was 0.07,
-#: exp(-25) down, for all axes at once when the wider one exceeded it: 1.6x the images
-#: on carpet, a quarter of the spectral fit's time.)
+#: exp(-25) down, for all axes at once when the wider one exceeded it: 1.7x the images
+#: on carpet.)
 NARROW = 0.5 / WINDOW_REACH
 #: Offsets (x, y) of the periodic images evaluated, by how many per axis (1 or 3).
 _IMAGES = {(nx, ny): np.array([[i, j] for i in ((-1.0, 0.0, 1.0) if nx == 3 else (0.0,))
