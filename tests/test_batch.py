@@ -177,3 +177,69 @@ def test_the_summary_and_info_count_sampled_noises(tmp_path, capsys):
     capsys.readouterr()
     assert main(["info", str(out / "a.json")]) == 0
     assert f"+ {d.n_sampled()} sampled" in capsys.readouterr().out
+
+
+def test_dask_workers_on_two_kinds_of_kernels_give_the_bundled_descriptors(tmp_path):
+    # Issue 18: a cluster whose workers are different CPUs gives one descriptor per
+    # example whichever worker took it. Two worker processes on one scheduler: one with
+    # this machine's kernels, one as on an AVX2 CPU (helpers.OTHER_CPU, set before the
+    # worker imports numpy); the command line's --scheduler; the bundled files.
+    import json
+    import os
+    import subprocess
+    import sys
+
+    distributed = pytest.importorskip("distributed")
+    from .helpers import OTHER_CPU, native_env
+
+    native = native_env()
+    # Four of the ten (all ten are checked both ways by test_bundled_descriptors).
+    names = ("animal_skin", "carpet", "denim", "wood")
+    folder = tmp_path / "in"
+    folder.mkdir()
+    for n in names:
+        shutil.copy(bundled.example(n), folder / f"{n}.png")
+    with distributed.LocalCluster(n_workers=0, dashboard_address=None) as cluster, \
+            distributed.Client(cluster) as client:
+        workers = [subprocess.Popen(
+            [sys.executable, "-m", "distributed.cli.dask_worker", cluster.scheduler_address,
+             "--nthreads", "1", "--nworkers", "1", "--no-dashboard", "--name", name],
+            env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+            for name, env in (("native", native), ("avx2", dict(native, **OTHER_CPU)))]
+        try:
+            client.wait_for_workers(2, timeout=120)
+
+            def kernels():
+                import numpy as np
+                from threadpoolctl import threadpool_info
+
+                from mi_gabor.variant import ensure_variant, llvm_target
+
+                ensure_variant()
+                found = np._core._multiarray_umath.__cpu_features__
+                return {"llvm": llvm_target()["width"], "avx512": bool(found.get("X86_V4")),
+                        "blas": threadpool_info()[0]["architecture"],
+                        "env": os.environ.get("MI_GABOR_LLVM_TARGET", "")}
+
+            by_name = {client.scheduler_info()["workers"][a]["name"]: k
+                       for a, k in client.run(kernels).items()}
+            other = by_name["avx2"]
+            assert other["env"] == "avx2" and other["llvm"] == 8 and not other["avx512"]
+            assert other["blas"] == "Haswell"
+            out = tmp_path / "out"
+            with distributed.get_task_stream(client) as stream:
+                assert main(["analyze", str(folder), "-o", str(out), "-q", "--scheduler",
+                             cluster.scheduler_address]) == 0
+            ran = {e["worker"] for e in stream.data if "analyze_task" in str(e["key"])}
+            assert len(ran) == 2, "both workers analysed examples"
+        finally:
+            for w in workers:
+                w.terminate()
+            for w in workers:
+                w.wait(timeout=30)
+    for n in names:
+        got = (out / f"{n}.json").read_bytes()
+        assert got == (bundled.root() / "descriptors" / f"{n}.json").read_bytes(), n
+    rows = list(csv.DictReader(open(out / "summary.csv", newline="")))
+    assert len(rows) == len(names) and {r["status"] for r in rows} == {"ok"}
+    assert json.loads(got)["format"] == "mi-gabor-descriptor"
