@@ -68,3 +68,20 @@ def test_a_bad_value_is_one_line_from_the_command_line(tmp_path):
     assert len(out.stderr.strip().splitlines()) == 1, out.stderr
     assert LLVM_TARGET_ENV in out.stderr
     assert not (tmp_path / "x.png").exists()
+
+
+_LIBRARY = """
+import json, sys
+import mi_gabor
+from mi_gabor.descriptor import Descriptor
+mi_gabor.synthesize(Descriptor.load(sys.argv[1]), 8, 8)  # no ensure_variant, no Mitsuba
+from mi_gabor.variant import llvm_target
+print(json.dumps(llvm_target()))
+"""
+
+
+def test_the_variable_reaches_a_library_user_who_only_synthesizes():
+    from mi_gabor import scenes as bundled
+
+    got = _run(_LIBRARY, bundled.descriptor("wood"), target="avx2")
+    assert (got["cpu"], got["width"]) == ("haswell", 8)

@@ -39,10 +39,19 @@ import numpy as np
 
 
 def jit_module(backend: Any) -> Any:
-    """The Dr.Jit AD array module of a backend (``drjit.llvm.ad`` or ``drjit.cuda.ad``)."""
+    """The Dr.Jit AD array module of a backend (``drjit.llvm.ad`` or ``drjit.cuda.ad``).
+
+    Every evaluation gets its arrays' module here, so this is also where a library user
+    who never called :func:`mi_gabor.variant.ensure_variant` gets the LLVM target of
+    ``MI_GABOR_LLVM_TARGET`` applied (:func:`mi_gabor.variant.apply_llvm_target`) before
+    the texture's first kernel.
+    """
     if backend == dr.JitBackend.CUDA:
         import drjit.cuda.ad as m
     else:
+        from ..variant import apply_llvm_target
+
+        apply_llvm_target()
         import drjit.llvm.ad as m
     return m
 
