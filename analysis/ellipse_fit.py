@@ -27,7 +27,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import ndimage, optimize
+from scipy import ndimage
 
 from mi_gabor.descriptor import rotation_matrix
 from mi_gabor.errors import MiGaborError
@@ -437,6 +437,10 @@ class _Problem:
             step_c = max(0.5, 0.25 * r)
             steps += ([] if kind == "centred" else [step_c, step_c]) + [0.15, 0.15, 0.25]
         simplex = np.vstack([x0] + [x0 + np.eye(len(x0))[k] * steps[k] for k in range(len(x0))])
+        # Here, not at the top: only the paper method's XOR search needs scipy.optimize
+        # (0.2-0.3 CPU-s to import), the default analysis never does.
+        from scipy import optimize
+
         res = optimize.minimize(
             cost,
             x0,

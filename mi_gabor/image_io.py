@@ -130,11 +130,8 @@ def read_image(path: str | os.PathLike, min_size: int = 1,
         if path.suffix.lower() in (".tif", ".tiff"):
             raw = np.asarray(iio.imread(path, plugin="tifffile"))
         else:
-            import mitsuba as mi
+            import mitsuba as mi  # Bitmap needs no variant (setting one costs ~0.1 CPU-s)
 
-            from .variant import ensure_variant
-
-            ensure_variant()
             raw = np.array(mi.Bitmap(str(path)))
     except MiGaborError:
         raise

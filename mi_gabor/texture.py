@@ -609,9 +609,11 @@ def synthesize(
 
 
 def _default_backend():
-    import mitsuba as mi
+    import sys
 
-    variant = mi.variant() or ""
+    # Not imported means no variant is active: no need to import Mitsuba to know it.
+    mi = sys.modules.get("mitsuba")
+    variant = (mi.variant() or "") if mi is not None else ""
     if variant.startswith("cuda"):
         return dr.JitBackend.CUDA
     return dr.JitBackend.LLVM

@@ -100,6 +100,23 @@ def ensure_variant(variant: str | None = None) -> str:
     return variant
 
 
+def ensure_texture_backend() -> None:
+    """What a command that evaluates textures but renders no scene needs (``analyze``):
+    Dr.Jit's LLVM backend, with ``MI_GABOR_LLVM_TARGET`` applied, and no Mitsuba variant
+    (importing Mitsuba and setting a variant cost 0.2-0.3 CPU-s of a cold analysis).
+    With ``$MI_GABOR_VARIANT`` set, or a variant already active, :func:`ensure_variant`
+    instead, so the texture evaluates on that variant's backend as before.
+    """
+    import sys
+
+    mi = sys.modules.get("mitsuba")
+    if os.environ.get("MI_GABOR_VARIANT") or (mi is not None and mi.variant() is not None):
+        ensure_variant()
+        return
+    _check_llvm()
+    apply_llvm_target()
+
+
 def _check_llvm() -> None:
     import drjit as dr
 

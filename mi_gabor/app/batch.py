@@ -103,12 +103,12 @@ def analyze_task(task: Task) -> dict[str, Any]:
 
     from mi_gabor.analysis import analyze
 
-    from ..variant import ensure_variant
+    from ..variant import ensure_texture_backend
 
     row: dict[str, Any] = {"example": task.example, "descriptor": task.descriptor}
     start = time.perf_counter()
     try:
-        ensure_variant()
+        ensure_texture_backend()
         # The same thread count everywhere keeps the work (and its timing) comparable.
         before = dr.thread_count()
         dr.set_thread_count(task.threads)

@@ -314,7 +314,7 @@ def cmd_analyze(args: argparse.Namespace) -> int | None:
 
     from ..image_io import check_not_inputs, check_writable, image_header, make_folder
     from ..progress import ProgressBar
-    from ..variant import ensure_variant
+    from ..variant import ensure_texture_backend
 
     out = check_writable(args.output, (".json",))
     outputs = {"the descriptor": out}
@@ -326,7 +326,7 @@ def cmd_analyze(args: argparse.Namespace) -> int | None:
     check_not_inputs(outputs, {"the example": args.example})
     if args.report:
         make_folder(args.report, "report folder")
-    ensure_variant(None)
+    ensure_texture_backend()
     kwargs = _analysis_kwargs(args)
     bar = ProgressBar("analyze")
     start = time.perf_counter()
@@ -859,6 +859,12 @@ def main(argv: list[str] | None = None) -> int:
     finally:
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)
+        if argv is None:  # the program itself (tests pass argv): the process ends next
+            import gc
+
+            # Out of the collector's reach, so that interpreter shutdown does not traverse
+            # every object: with scipy loaded that was 0.1-0.2 CPU-s of each analyze.
+            gc.freeze()
 
 
 def _run(args: argparse.Namespace) -> int:
