@@ -347,15 +347,7 @@ class Descriptor:
             },
             "channels": [
                 {
-                    "noises": {
-                        "weight": _f32([n.weight for n in c.noises], "weight"),
-                        "frequency": _f32([n.frequency for n in c.noises], "frequency"),
-                        "orientation": _f32([n.orientation for n in c.noises], "orientation"),
-                        "scale": [_f32(n.scale, "scale") for n in c.noises],
-                        "rotation": _f32([n.rotation for n in c.noises], "rotation"),
-                        "bandwidth": _f32([n.bandwidth for n in c.noises], "bandwidth"),
-                        "impulses_per_cell": [n.impulses_per_cell for n in c.noises],
-                    },
+                    "noises": noise_columns(c.noises),
                     "cosines": {
                         "amplitude": _f32([w.amplitude for w in c.cosines], "amplitude"),
                         "frequency": [_f32(w.frequency, "frequency") for w in c.cosines],
@@ -454,8 +446,28 @@ class Descriptor:
 
 # ----------------------------------------------------------------------------- writing
 
+#: The fields of a Gabor noise (a column each in versions 2 and up).
+NOISE_FIELDS = frozenset({"weight", "frequency", "orientation", "scale", "rotation",
+                          "bandwidth", "impulses_per_cell"})
+
 #: H's values are stored as this many steps over their range (16 bits).
 H_LEVELS = 65535
+
+
+def noise_columns(noises: Any) -> dict[str, Any]:
+    """Gabor noises as the descriptor's JSON stores them: one list per field (columns),
+    floats as :func:`float32_json` writes them (a channel's ``noises``, and a kind's
+    :meth:`LayerParams.to_json` that holds Gabor noises)."""
+    ns = list(noises)
+    return {
+        "weight": _f32([n.weight for n in ns], "weight"),
+        "frequency": _f32([n.frequency for n in ns], "frequency"),
+        "orientation": _f32([n.orientation for n in ns], "orientation"),
+        "scale": [_f32(n.scale, "scale") for n in ns],
+        "rotation": _f32([n.rotation for n in ns], "rotation"),
+        "bandwidth": _f32([n.bandwidth for n in ns], "bandwidth"),
+        "impulses_per_cell": [n.impulses_per_cell for n in ns],
+    }
 
 
 def float32_json(values: Any, where: str) -> Any:
@@ -690,6 +702,27 @@ class _Parser:
             out.append(LAYER_KINDS[kind].from_json(self, fields, w))
         return tuple(out)
 
+    def noise(self, data: Any, where: str) -> GaborNoise:
+        """One Gabor noise from its object of :data:`NOISE_FIELDS`."""
+        n = self.obj(data, where, NOISE_FIELDS)
+        count = self.integer(n["impulses_per_cell"], f"{where}.impulses_per_cell", 1)
+        if count > 64:
+            raise self.fail(f"{where}.impulses_per_cell", f"must be <= 64, got {count}")
+        return GaborNoise(
+            weight=float(self.number(n["weight"], f"{where}.weight", 0.0)),
+            frequency=float(self.number(n["frequency"], f"{where}.frequency", 0.0)),
+            orientation=float(self.number(n["orientation"], f"{where}.orientation")),
+            scale=self.pair(n["scale"], f"{where}.scale", 0.0, lo_open=True),
+            rotation=float(self.number(n["rotation"], f"{where}.rotation")),
+            bandwidth=float(self.number(n["bandwidth"], f"{where}.bandwidth", 0.0, True)),
+            impulses_per_cell=count,
+        )
+
+    def noise_columns(self, data: Any, where: str) -> tuple[GaborNoise, ...]:
+        """Gabor noises stored as columns (:func:`noise_columns`)."""
+        return tuple(self.noise(n, f"{where}[{i}]")
+                     for i, n in enumerate(self.rows(data, where, NOISE_FIELDS)))
+
     def channel(self, data: Any, where: str) -> Channel:
         version = getattr(self, "version", VERSION)
         optional = ({"spectrum"} if version >= 3 else set()) | (
@@ -699,36 +732,13 @@ class _Parser:
         layers = self.layers(c["layers"], f"{where}.layers") if "layers" in c else ()
         if getattr(self, "version", VERSION) >= 2:
             c = {
-                "noises": self.rows(c["noises"], f"{where}.noises",
-                                    {"weight", "frequency", "orientation", "scale", "rotation",
-                                     "bandwidth", "impulses_per_cell"}),
+                "noises": self.rows(c["noises"], f"{where}.noises", NOISE_FIELDS),
                 "cosines": self.rows(c["cosines"], f"{where}.cosines",
                                      {"amplitude", "frequency", "phase"}),
                 "histogram": self.compact_histogram(c["histogram"], f"{where}.histogram"),
             }
-        noises = []
-        for i, n in enumerate(self.array(c["noises"], f"{where}.noises")):
-            w = f"{where}.noises[{i}]"
-            n = self.obj(
-                n,
-                w,
-                {"weight", "frequency", "orientation", "scale", "rotation", "bandwidth",
-                 "impulses_per_cell"},
-            )
-            count = self.integer(n["impulses_per_cell"], f"{w}.impulses_per_cell", 1)
-            if count > 64:
-                raise self.fail(f"{w}.impulses_per_cell", f"must be <= 64, got {count}")
-            noises.append(
-                GaborNoise(
-                    weight=float(self.number(n["weight"], f"{w}.weight", 0.0)),
-                    frequency=float(self.number(n["frequency"], f"{w}.frequency", 0.0)),
-                    orientation=float(self.number(n["orientation"], f"{w}.orientation")),
-                    scale=self.pair(n["scale"], f"{w}.scale", 0.0, lo_open=True),
-                    rotation=float(self.number(n["rotation"], f"{w}.rotation")),
-                    bandwidth=float(self.number(n["bandwidth"], f"{w}.bandwidth", 0.0, True)),
-                    impulses_per_cell=count,
-                )
-            )
+        noises = [self.noise(n, f"{where}.noises[{i}]")
+                  for i, n in enumerate(self.array(c["noises"], f"{where}.noises"))]
         cosines = []
         for i, k in enumerate(self.array(c["cosines"], f"{where}.cosines")):
             w = f"{where}.cosines[{i}]"

@@ -108,14 +108,7 @@ def check_limits(d: Any, source: str = "descriptor") -> None:
             raise _fail(source, f"{w}.cosines",
                         f"has {len(ch.cosines)} entries, at most {MAX_COSINES} are allowed")
         for k, n in enumerate(ch.noises):
-            p = f"{w}.noises[{k}]"
-            _in(source, f"{p}.weight", n.weight, "weight")
-            _in(source, f"{p}.frequency", n.frequency, "frequency")
-            _in(source, f"{p}.orientation", n.orientation, "angle")
-            _in(source, f"{p}.rotation", n.rotation, "angle")
-            _in(source, f"{p}.scale[0]", n.scale[0], "scale")
-            _in(source, f"{p}.scale[1]", n.scale[1], "scale")
-            _in(source, f"{p}.bandwidth", n.bandwidth, "bandwidth")
+            check_noise(source, f"{w}.noises[{k}]", n)
         for k, c in enumerate(ch.cosines):
             p = f"{w}.cosines[{k}]"
             _in(source, f"{p}.amplitude", c.amplitude, "cosine_amplitude")
@@ -138,6 +131,18 @@ def check_limits(d: Any, source: str = "descriptor") -> None:
                         f"has {len(ch.layers)} entries, at most {MAX_LAYERS} are allowed")
         for k, layer in enumerate(ch.layers):  # each kind knows its own ranges
             layer.check_limits(source, f"{w}.layers[{k}]")
+
+
+def check_noise(source: str, where: str, n: Any) -> None:
+    """Raise the loader's one-sentence error unless the Gabor noise ``n`` (named
+    ``where``) is within :data:`RANGES` (for a channel's noises and a kind's)."""
+    _in(source, f"{where}.weight", n.weight, "weight")
+    _in(source, f"{where}.frequency", n.frequency, "frequency")
+    _in(source, f"{where}.orientation", n.orientation, "angle")
+    _in(source, f"{where}.rotation", n.rotation, "angle")
+    _in(source, f"{where}.scale[0]", n.scale[0], "scale")
+    _in(source, f"{where}.scale[1]", n.scale[1], "scale")
+    _in(source, f"{where}.bandwidth", n.bandwidth, "bandwidth")
 
 
 def _check_spectrum(source: str, w: str, t: Any) -> None:
