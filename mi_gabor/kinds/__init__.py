@@ -6,6 +6,7 @@ kind       descriptor field (per channel)      module
 gabor      ``noises`` (:class:`GaborNoise`)    :mod:`mi_gabor.kinds.gabor`
 sampled    ``spectrum`` (:class:`SpectralTable`, format 3)  :mod:`mi_gabor.kinds.sampled`
 cosine     ``cosines`` (:class:`CosineWave`)   :mod:`mi_gabor.kinds.cosine`
+lines      ``layers`` (:class:`LinesParams`, format 4)  :mod:`mi_gabor.kinds.lines`
 =========  ==================================  ==========================================
 
 Format 4 adds a channel's ``layers``: the kinds of :data:`LAYER_KINDS`, each with its
@@ -27,13 +28,15 @@ from . import registry as _registry
 from .base import EvalOptions, Layer, LayerParams, jit_module, opaque
 from .cosine import CosineLayer
 from .gabor import GaborLayer
+from .lines import LinesLayer
 from .sampled import SampledLayer
 
 __all__ = ["KINDS", "LAYER_KINDS", "LAYER_SEEDS", "SEED_SLOTS", "EvalOptions", "Layer",
            "LayerParams", "channel_layers", "jit_module", "opaque"]
 
 #: Layer classes by kind name.
-KINDS: dict[str, type[Layer]] = {cls.kind: cls for cls in (GaborLayer, SampledLayer, CosineLayer)}
+KINDS: dict[str, type[Layer]] = {cls.kind: cls for cls in (GaborLayer, SampledLayer, LinesLayer,
+                                                          CosineLayer)}
 
 #: Format-4 kinds (a channel's ``layers``): parameter classes by kind name, filled by
 #: :func:`mi_gabor.kinds.registry.register` as their modules are imported above.
