@@ -128,7 +128,12 @@ def noise_values(tex: _texture.ProceduralTexture, channel: int, dim: int) -> lis
     the evaluator's filtered path (the same Dr.Jit expressions as its point path)."""
     import drjit as dr
 
-    layer = tex.parameter_arrays(dr.JitBackend.LLVM)[channel]
+    return layer_noise_values(tex.parameter_arrays(dr.JitBackend.LLVM)[channel], dim)
+
+
+def layer_noise_values(layer: _gabor.GaborLayer, dim: int) -> list[NoiseValues]:
+    """:func:`noise_values` of any :class:`~mi_gabor.kinds.gabor.GaborLayer` (a
+    channel's, or the field of a kind that sums Gabor noises)."""
     if not layer.n_noises:
         return []
     table = layer.row_values(dim)

@@ -52,9 +52,16 @@ def _to_noise(L, r: dict, dim: int, depth_axis: str, src: str, dst: str) -> list
 
 def point(ctx: Context, ci: int) -> str:
     """Statements adding the channel's Gabor noises, point-sampled, to ``v``."""
+    return point_blocks(ctx, ev.noise_values(ctx.tex, ci, ctx.dim))
+
+
+def point_blocks(ctx: Context, values: list[ev.NoiseValues], out: str = "v",
+                 what: str = "gabor noise") -> str:
+    """Statements adding the Gabor noises of ``values`` (:func:`~.constants.noise_values`
+    of a channel, or of any Gabor layer), point-sampled, to the float ``out``."""
     L, dim = ctx.lang, ctx.dim
-    out = []
-    for nv in _groups(ev.noise_values(ctx.tex, ci, dim)):
+    parts = []
+    for nv in _groups(values):
         r = nv.row
         fn = _noise_function(ctx, dim, nv.impulses_per_cell, nv.gaussian, False)
         lines = _to_noise(L, r, dim, ctx.tex.depth_axis, "x", "y")
@@ -62,19 +69,26 @@ def point(ctx: Context, ci: int) -> str:
         if not nv.gaussian:  # the carrier per sub-cell side, f * side as Dr.Jit rounds it
             args += [L.f(_F(r["carrier_x"]) * _F(r["side"])),
                      L.f(_F(r["carrier_y"]) * _F(r["side"]))]
-        lines.append(f"v = {L.f(r['weight_norm'])} * {fn}({', '.join(args)}) + v;")
-        out.append(block(lines, f"gabor noise {nv.index}"))
-    return "".join(out)
+        lines.append(f"{out} = {L.f(r['weight_norm'])} * {fn}({', '.join(args)}) + {out};")
+        parts.append(block(lines, f"{what} {nv.index}"))
+    return "".join(parts)
 
 
 def filtered(ctx: Context, ci: int) -> str:
     """Statements adding the channel's Gabor noises filtered by the footprint (axes
     ``a00 a01``, ``a10 a11``) to ``v``, and the variance they lose to ``rv`` (2D)."""
+    return filtered_blocks(ctx, ev.noise_values(ctx.tex, ci, 2))
+
+
+def filtered_blocks(ctx: Context, values: list[ev.NoiseValues], out: str = "v",
+                    removed: str = "rv", what: str = "gabor noise") -> str:
+    """Statements adding the Gabor noises of ``values`` filtered by the footprint to
+    ``out``, and the variance they lose to ``removed`` (2D)."""
     L = ctx.lang
     x0 = -2.0 * math.log(ev.TRUNCATION)  # filtering.truncation_kept_root, 2D
     inv_unfiltered = 1.0 / (1.0 - math.exp(-x0))
-    out = []
-    for nv in _groups(ev.noise_values(ctx.tex, ci, 2)):
+    parts = []
+    for nv in _groups(values):
         r = nv.row
         fn = _noise_function(ctx, 2, nv.impulses_per_cell, nv.gaussian, True)
         c0 = L.f(r["c0"])
@@ -117,13 +131,13 @@ def filtered(ctx: Context, ci: int) -> str:
             side = L.f(r["side"])
             args += [f"m0 * {side}", f"m1 * {side}"]
         inner += [f"float g = {fn}({', '.join(args)});",
-                  f"v = ({L.f(r['weight_norm'])} * amp * fw) * g + v;",
+                  f"{out} = ({L.f(r['weight_norm'])} * amp * fw) * g + {out};",
                   "kept_eval = fw * fw * min(kept, 1.0);"]
         lines += [f"    {x}" for x in inner] + ["}"]
         w2 = _F(r["weight"]) * _F(r["weight"])
-        lines.append(f"rv = {L.f(w2)} * (1.0 - kept_eval) + rv;")
-        out.append(block(lines, f"gabor noise {nv.index}, filtered"))
-    return "".join(out)
+        lines.append(f"{removed} = {L.f(w2)} * (1.0 - kept_eval) + {removed};")
+        parts.append(block(lines, f"{what} {nv.index}, filtered"))
+    return "".join(parts)
 
 
 register(Kind(
