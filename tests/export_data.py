@@ -1,6 +1,6 @@
 """Descriptors the export tests share: a sampled-frequency one analysed from a bundled
 example (tables, cosines, three channels) and the same with the widest tables the format
-allows; the filtered reference colours."""
+allows; a bundled one with lines layers; the filtered reference colours."""
 
 from __future__ import annotations
 
@@ -41,6 +41,29 @@ def widest_tables() -> Descriptor:
         t = SpectralTable.from_probabilities(p, ch.spectrum.weight, 0.02, 8, 0.5)
         chans.append(Channel(ch.noises, ch.cosines, ch.histogram, t))
     return d.replace(channels=tuple(chans))
+
+
+@functools.cache
+def lines_burlap() -> Descriptor:
+    """The bundled burlap with a lines layer on channel 0 (a field of two noises, one with
+    a carrier, and a one-sided profile, so that a slope sign or an index off by one
+    shows) and another on channel 1 (two layers of the kind in the file)."""
+    from dataclasses import replace
+
+    from mi_gabor.descriptor import GaborNoise
+    from mi_gabor.kinds.lines import PROFILE_BINS, LinesParams
+
+    d = Descriptor.load(bundled.descriptor("burlap"))
+    x = np.linspace(-1.5, 2.5, PROFILE_BINS)
+    profile = tuple((np.exp(-((x - 0.3) ** 2) / 0.05) - 0.3 * (x > 1.0)).tolist())
+    field = (GaborNoise(1.0, 0.0, 0.0, (1.5, 1.0), 0.7, 0.09, 16),
+             GaborNoise(0.6, 0.04, 0.5, (1.0, 1.0), 0.0, 0.05, 8))
+    a = LinesParams(0.08, field, (-1.5, 2.5), profile)
+    b = LinesParams(0.02, field[:1], (-2.0, 2.0), profile[::-1])
+    chans = list(d.channels)
+    chans[0] = replace(chans[0], layers=(a,))
+    chans[1] = replace(chans[1], layers=(b,))
+    return d.replace(channels=tuple(chans)).compact()
 
 
 def filtered_reference(desc: Descriptor, n: int, offset, zoom: float) -> np.ndarray:

@@ -284,3 +284,50 @@ def test_the_frame_rate_command_refuses_bad_arguments_in_one_sentence(capsys):
         assert main(argv) == 1
         err = capsys.readouterr().err.strip()
         assert len(err.splitlines()) == 1 and words in err, err
+
+
+@pytest.mark.parametrize("domain", ["uv", "solid", "solid_time"])
+def test_lines_layers_export_with_their_profiles_and_tables(domain):
+    from mi_gabor.kinds.lines import FILTERED_STDS, PROFILE_BINS
+
+    from .export_data import lines_burlap
+
+    d = lines_burlap()
+    opts = export.Options(name="t", domain=domain)
+    g, o = export.glsl(d, opts), export.osl(d, opts)
+    for text in (g, o):
+        # each layer once, after the channel's Gabor noises and before its cosines
+        for ci, layers in enumerate(len(c.layers) for c in d.channels):
+            body = text[text.index(f"float t_sum{ci}("):]
+            body = body[: body.index("return v;")]
+            assert body.count("// lines layer\n") == layers
+            if layers:
+                at = [body.rindex("// gabor noise "), body.index("// lines layer"),
+                      body.index("// cosine 0")]
+                assert at == sorted(at)
+                # its field's own noises (two on channel 0, one on channel 1)
+                assert body.count("// lines field noise ") == len(d.channels[ci].layers[0].noises)
+    tex = _texture_of(d)
+    for ci in (0, 1):
+        layer = next(x for x in tex.layers()[ci] if x.kind == "lines")
+        arr = re.search(rf"t_lines{ci}_0\[{PROFILE_BINS}\] = \S*?[({{]([^)}}]*)[)}}]", o)
+        assert arr, ci
+        np.testing.assert_array_equal(np.float32([float(v) for v in arr[1].split(",")]),
+                                      np.asarray(layer.values, np.float32))
+    if domain == "uv":
+        assert g.count("// lines layer, filtered\n") == 2
+        table = export.table_texture(d, opts)
+        rows = 63 * d.n_channels
+        cells = (FILTERED_STDS - 1) * (PROFILE_BINS - 1)
+        for ci, first in ((0, rows), (1, rows + -(-2 * cells // 254))):
+            layer = next(x for x in tex.layers()[ci] if x.kind == "lines")
+            packed = np.asarray(layer.filtered_tables()[0], np.float32).reshape(-1, 4)
+            flat = table[first:].reshape(-1, 4)[: 2 * cells]
+            np.testing.assert_array_equal(flat, packed)
+            assert f"{first} + lat / 254" in g
+
+
+def _texture_of(d):
+    from mi_gabor.export import constants
+
+    return constants.texture_of(d)

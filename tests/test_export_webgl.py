@@ -20,7 +20,7 @@ from mi_gabor.app.browser import Browser, chromium
 from mi_gabor.descriptor import Descriptor
 from mi_gabor.texture import synthesize, zoom_footprint
 
-from .export_data import filtered_reference, sampled_burlap, widest_tables
+from .export_data import filtered_reference, lines_burlap, sampled_burlap, widest_tables
 
 pytestmark = pytest.mark.skipif(
     chromium() is None, reason="no Chromium executable (Debian: apt-get install chromium, or "
@@ -30,7 +30,7 @@ OFFSET = (3.25, -7.5)
 #: burlap: three channels, 11 Gabor noises (both kinds), 7 cosines; sampled: burlap
 #: analysed with --method sampled (a 48 x 48 table per channel, 7 cosines).
 DESCRIPTORS = {"burlap": lambda: Descriptor.load(bundled.descriptor("burlap")),
-               "sampled": sampled_burlap, "widest": widest_tables}
+               "sampled": sampled_burlap, "widest": widest_tables, "lines": lines_burlap}
 
 
 @pytest.fixture(scope="module")
@@ -49,7 +49,7 @@ def _render(browser, desc, frag, n, **kw):
     return browser.render(frag, n, n, table=table, table_name="tex_tables", **kw)
 
 
-@pytest.mark.parametrize("name", ["burlap", "sampled", "widest"])
+@pytest.mark.parametrize("name", ["burlap", "sampled", "widest", "lines"])
 def test_point_values_match_synth(browser, name):
     desc = DESCRIPTORS[name]()
     src = export.glsl(desc, export.Options(name="tex"), filtered=False)
@@ -93,7 +93,7 @@ def test_hashes_and_impulse_bits_are_equal_bit_for_bit(browser):
     assert np.array_equal(got[:, 3], np.asarray(pos, dtype=np.float32).view(np.uint32))
 
 
-@pytest.mark.parametrize("name", ["burlap", "sampled"])
+@pytest.mark.parametrize("name", ["burlap", "sampled", "lines"])
 @pytest.mark.parametrize("zoom", [0.2, 0.6])
 def test_filtered_values_match_synth_with_the_same_footprint(browser, name, zoom):
     desc = DESCRIPTORS[name]()
@@ -116,7 +116,8 @@ def test_filtered_values_match_synth_with_the_same_footprint(browser, name, zoom
 
 
 @pytest.mark.parametrize(("name", "domain"), [("burlap", "solid"), ("sampled", "solid"),
-                                              ("sampled", "solid_time")])
+                                              ("sampled", "solid_time"), ("lines", "solid"),
+                                              ("lines", "solid_time")])
 def test_the_solid_domains_match_synth(browser, name, domain):
     desc = DESCRIPTORS[name]()
     src = export.glsl(desc, export.Options(name="tex", domain=domain))

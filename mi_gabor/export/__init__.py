@@ -3,13 +3,14 @@ self-contained viewer page, and OSL (Blender Cycles), matching the Dr.Jit evalua
 
 The kernels are written once (:mod:`.lang` formats them per language) from the
 evaluator's own constants and per-noise values (:mod:`.constants`); each noise kind of the
-descriptor format has one module here (:mod:`.gabor`, :mod:`.cosines`, :mod:`.sampled`)
+descriptor format has one module here (:mod:`.gabor`, :mod:`.cosines`, :mod:`.sampled`,
+:mod:`.lines`)
 registered in :data:`.kinds.KINDS`.
 """
 
 from __future__ import annotations
 
-from . import cosines, gabor, sampled  # noqa: F401  (register the kinds)
+from . import cosines, gabor, lines, sampled  # noqa: F401  (register the kinds)
 from .kinds import KINDS
 from .shader import Options, glsl, identifier, osl, table_texture
 

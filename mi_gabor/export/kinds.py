@@ -55,6 +55,10 @@ class Context:
         Shared functions by key, in the order first asked (each written once).
     uses_tables : bool
         Whether a piece written so far reads the texture.
+    layer : mi_gabor.kinds.base.Layer or None
+        While a piece is written (:func:`pieces`), the evaluator's layer it stands for
+        (a kind with several layers in a channel reads its own), and ``layer_index`` its
+        rank among the channel's layers of its kind.
     """
 
     lang: Language
@@ -66,6 +70,8 @@ class Context:
     table_width: int = 0
     helpers: dict[str, str] = field(default_factory=dict)
     uses_tables: bool = False
+    layer: Any = None
+    layer_index: int = 0
 
     def helper(self, key: str, make: Callable[[], str]) -> None:
         """Add the function ``make()`` under ``key`` unless it is already there."""
@@ -175,6 +181,7 @@ def pieces(ctx: Context, ci: int, filtered: bool) -> list[str]:
     ch = ctx.descriptor.channels[ci]
     by_layer = {k.layer_kind: k for k in KINDS.values()}
     out = []
+    seen: dict[str, int] = {}
     for layer in ctx.tex.layers()[ci]:
         kind = by_layer.get(layer.kind)
         if kind is None:  # check_supported refuses such a descriptor first
@@ -182,5 +189,8 @@ def pieces(ctx: Context, ci: int, filtered: bool) -> list[str]:
                                "exporter does not know.")
         if kind.present(ch):
             table = kind.filtered if filtered else kind.point
+            ctx.layer, ctx.layer_index = layer, seen.get(layer.kind, 0)
+            seen[layer.kind] = ctx.layer_index + 1
             out.append(table[ctx.lang.name](ctx, ci))
+    ctx.layer = None
     return out
