@@ -36,6 +36,9 @@ from mi_gabor.measure import (
 #: Patch side and tolerance of the verbatim-copy test.
 PATCH = 8
 COPY_TOLERANCE = 2.0 / 255.0
+#: A patch whose mean absolute deviation from its mean is at most this many copy
+#: tolerances is flat: :func:`verbatim_fraction` does not count it.
+FLAT = 2.0
 #: A pixel farther than this (Delta E76) from every example colour is out of gamut.
 GAMUT_DELTA_E = 10.0
 
@@ -112,7 +115,13 @@ def verbatim_fraction(
     The synthesized image is cut into non-overlapping ``patch x patch`` patches; each is
     compared with every ``patch x patch`` patch of the example at any offset, the
     example wrapping around its borders, and counts as copied when the mean absolute
-    difference over its pixels and channels is at most ``tolerance``.
+    difference over its pixels and channels is at most ``tolerance``. A flat patch (its
+    mean absolute deviation from its own mean at most ``FLAT * tolerance``) matches any
+    flat part of the example whatever made it, so it proves no copy: flat patches are
+    left out of the count (and of the share's denominator; 0 if every patch is flat).
+    Measured on brick (256^2, seeds 0-1): random phase with the exact histogram 28-29 %
+    copies with flat patches counted, 0.2 % without; the Gaussian oracle 26-27 %, 0;
+    quilting (which copies) 97 %, 94 %.
 
     Most candidates are ruled out by a bound: the mean absolute difference is at least
     the mean over the patch's four quadrants of the absolute difference of their means.
@@ -129,6 +138,11 @@ def verbatim_fraction(
         return 0.0
     out = B[: rows * patch, : cols * patch].reshape(rows, patch, cols, patch, c)
     out = out.transpose(0, 2, 4, 1, 3).reshape(rows * cols, c, patch, patch)
+    flat = np.abs(out - out.mean(axis=(1, 2, 3), keepdims=True)).mean(axis=(1, 2, 3)) \
+        <= FLAT * tolerance
+    out = out[~flat]
+    if len(out) == 0:
+        return 0.0
     out_quads = _quadrant_means(out, q)
     copied = 0
     for k in range(len(out)):

@@ -49,6 +49,25 @@ def test_verbatim_copies_are_found_at_any_offset_and_only_them():
     assert verbatim_fraction(ex, half) == pytest.approx(0.5)
 
 
+def test_flat_patches_are_not_counted_as_copies():
+    # An example half flat (as brick's mortar and faces), half noise: a flat synthesis
+    # matches the flat half at every patch, and proves nothing; noise is not copied.
+    ex = _noise()
+    ex[:, :32] = 0.5
+    flat = np.full((64, 64), 0.5) + 0.5 / 255 * np.random.default_rng(3).normal(size=(64, 64))
+    assert verbatim_fraction(ex, flat) == 0.0
+    other = random_phase_noise(_noise(seed=4), (64, 64), seed=5)
+    other[:, :32] = 0.5  # flat where the example is flat, new noise elsewhere
+    assert verbatim_fraction(ex, other) == 0.0
+    # ...while a copy of the textured half still counts, among the patches with detail.
+    copy = other.copy()
+    copy[:, 32:] = ex[:, 32:]
+    assert verbatim_fraction(ex, copy) == 1.0
+    # A copy of the example with its flat half: half its patches are flat, all the others
+    # copied.
+    assert verbatim_fraction(ex, ex) == 1.0
+
+
 def test_out_of_gamut_counts_only_foreign_colours():
     rng = np.random.default_rng(0)
     ex = np.stack([0.6 + 0.05 * rng.normal(size=(32, 32)), 0.4 + 0.05 * rng.normal(size=(32, 32)),
