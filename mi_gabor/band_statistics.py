@@ -76,6 +76,9 @@ class BandStatistics:
         (pairs in ``itertools.combinations`` order).
     energy : ndarray, shape (S, O)
         ``mean |z|^2`` per band, in (luminance units)^2: the weights of the distance.
+    skewness : ndarray, shape (S, O)
+        ``E[(x - m)^3] / E[(x - m)^2]^1.5`` of ``x = Re z`` per band (not in the
+        distance: the sign of thin features, bright lines positive, dark ones negative).
     """
 
     kurtosis: np.ndarray
@@ -83,6 +86,7 @@ class BandStatistics:
     scale_correlation: np.ndarray
     orientation_correlation: np.ndarray
     energy: np.ndarray
+    skewness: np.ndarray | None = None
 
 
 def luminance(image: np.ndarray) -> np.ndarray:
@@ -129,6 +133,7 @@ def band_statistics(image: np.ndarray) -> BandStatistics:
     bands (``S O H W`` float64).
     """
     kurt = np.full((len(SCALES), ORIENTATIONS), GAUSSIAN_KURTOSIS)
+    skew = np.zeros(kurt.shape)
     cv = np.full(kurt.shape, RAYLEIGH_CV)
     energy = np.zeros(kurt.shape)
     units = []  # per scale, (O, H W): |z| centred and scaled to unit norm
@@ -143,7 +148,11 @@ def band_statistics(image: np.ndarray) -> BandStatistics:
             centred = mag - mag.mean()
             norm = float(np.sqrt(np.sum(centred * centred)))
             if m2 > 0 and norm > 0:
-                kurt[s, o] = float(np.mean(x**4)) / (m2 * m2)
+                # products, not x**4: numpy's power with an integer exponent calls
+                # pow() per element (25 of a 128^2 image's 46 ms)
+                x2 = x * x
+                kurt[s, o] = float(np.mean(x2 * x2)) / (m2 * m2)
+                skew[s, o] = float(np.mean(x2 * x)) / m2**1.5
                 cv[s, o] = float(mag.std() / mag.mean())
                 unit.append(centred / norm)
             else:
@@ -155,7 +164,7 @@ def band_statistics(image: np.ndarray) -> BandStatistics:
     # depends on the CPU's kernels.
     orient_corr = np.array([[np.einsum("p,p->", units[s][i], units[s][j]) for i, j in _pairs()]
                             for s in range(len(SCALES))])
-    return BandStatistics(kurt, cv, scale_corr, orient_corr, energy)
+    return BandStatistics(kurt, cv, scale_corr, orient_corr, energy, skew)
 
 
 def structure_distances(reference: np.ndarray | BandStatistics,
