@@ -74,6 +74,11 @@ Procedural Gabor-noise texture (:monosp:`gabor_noise`)
      is known (other integrators, deeper bounces, scalar variants) the texture is
      evaluated unfiltered, exactly as with ``none``. Sampled-spectrum channels
      (``analyze --method sampled``) filter each impulse's kernel with its own carrier.
+     A lines layer (``lines``, format 4) filters its field's noises, then takes the
+     footprint's mean model ``E[P(g_f + s Z)]`` of its profile, ``s^2`` the field's
+     variance the footprint removed (mean and total variance right; 15-30 % more of
+     the variance goes to the prefiltered H than an exact average would, at footprints
+     of 0.7-4 pixels).
  * - filter_width
    - |float|
    - Standard deviation of the Gaussian footprint per ray-differential step (a pixel
@@ -99,14 +104,19 @@ Procedural Gabor-noise texture (:monosp:`gabor_noise`)
 Exposed parameters (``mi.traverse``): ``to_uv`` (``uv`` domain, as ``bitmap``'s; not
 differentiable), ``channel<i>.weight`` and ``channel<i>.frequency`` (differentiable), one
 value per noise of the channel's sum (a sampled-spectrum channel's table is not exposed:
-its arrays are empty, or hold only its other noises). Derivatives flow to those
+its arrays are empty, or hold only its other noises), and ``channel<i>.lines.weight``
+(``lines<j>.weight`` where a channel has several) per lines layer, its ``w``
+(differentiable; its field and profile are not exposed). Derivatives flow to those
 parameters, filtered or not; derivatives with respect to the footprint itself (the ray
 differentials) are not supported (the filtered envelope's exponentials are bit-level
 polynomials; autodiff through them is not the footprint's derivative).
 
 ``eval_1_grad`` (``bumpmap``) is the closed-form uv gradient of ``eval_1``, computed in the
 same loops as the value (about 1.3x the cost of ``eval_1``; ``mi-gabor bench --plugin``),
-of the point evaluation (no footprint filtering).
+of the point evaluation (no footprint filtering). A lines layer's gradient is
+``w P'(g) g'`` with ``P'`` the slope of the profile's linear segment at ``g``: the
+profile is piecewise linear, so at its 64 nodes (a set of measure zero) the derivative is
+not defined and the segment above is used; outside its input range it is 0.
 ``spectral_resolution()`` is 0 (an RGB texture, not a sampled spectrum).
 """
 

@@ -20,6 +20,11 @@ def test_cases_are_seeded_and_hostile():
     assert a[0] == a[1]
     texts = [descriptor_case(np.random.default_rng(s), bases) for s in range(40)]
     assert len(set(texts)) > 30 and not any(t in bases for t in texts)
+    # every format-4 kind is in a base (a lines layer: its fields get fuzzed too)
+    from mi_gabor.kinds import LAYER_KINDS
+
+    for kind in LAYER_KINDS:
+        assert any(f'"kind":"{kind}"' in t for t in bases), kind
 
 
 def test_the_tally_counts_each_kind():

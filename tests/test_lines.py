@@ -256,3 +256,45 @@ def test_filtered_mean_and_variance_are_the_footprints(sd):
     if sd > 10:  # far away: nothing left of the layer, all of it removed
         assert f.var() < 0.01 * total and rem.mean() == pytest.approx(total, rel=0.05)
     assert float(np.asarray(evaluated)[0]) <= 1.0
+
+
+# ----------------------------------------------------------------------------- plugin
+
+
+def test_the_plugin_renders_and_filters_a_lines_layer_and_exposes_its_weight(tmp_path):
+    import mitsuba as mi
+
+    import mi_gabor
+
+    from .test_filtering import _plane_scene
+
+    mi_gabor.register()
+    path = tmp_path / "lines.json"
+    lp = _params(weight=0.4, bandwidth=0.05)
+    d = _with(lp)
+    d = d.replace(channels=(replace(d.channels[0], histogram=replace(
+        d.channels[0].histogram, input_range=(-1.0, 1.0), values=tuple(
+            np.linspace(0.1, 0.9, 128).tolist()))),))
+    d.save(path)
+    scenes = {f: _plane_scene(path, '<integrator type="path_footprint"><integer name="max_depth" '
+                                    'value="2"/></integrator>', f, 32, "box", 2000, "",
+                              '<emitter type="directional"><vector name="direction" '
+                              'value="0,-1,0"/></emitter>') for f in ("gabor", "none")}
+    fil, none = (np.asarray(mi.render(scenes[f], seed=1)) for f in ("gabor", "none"))
+    assert np.all(np.isfinite(fil)) and none.std() > 0.01
+    far = slice(12, 18)  # just below the horizon: filtered flat, at the same mean
+    assert fil[far].std(axis=1).mean() < 0.3 * none[far].std(axis=1).mean()
+    np.testing.assert_allclose(fil[far].mean(), none[far].mean(), rtol=0.08)
+    tex = mi.load_dict({"type": "gabor_noise", "filename": str(path)})
+    assert "lines (1 field noises" in str(tex)
+    params = mi.traverse(tex)
+    assert "channel0.lines.weight" in params.keys()
+    si = dr.zeros(mi.SurfaceInteraction3f, 4)
+    si.uv = mi.Point2f([0.1, 0.3, 0.5, 0.7], [0.2, 0.6, 0.4, 0.9])
+    before = np.asarray(tex.eval_1(si))
+    grad = np.asarray(tex.eval_1_grad(si).x)
+    assert np.all(np.isfinite(grad))
+    params["channel0.lines.weight"] = mi.Float(0.0)
+    params.update()
+    after = np.asarray(tex.eval_1(si))
+    assert np.abs(after - before).max() > 1e-3  # the weight is the layer's, live

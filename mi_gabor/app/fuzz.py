@@ -1,7 +1,8 @@
 """Fuzz benchmark: hostile descriptors and images through the command line.
 
 ``python -m mi_gabor.app.fuzz --descriptors 1000 --images 100`` builds seeded cases (bundled
-descriptors with one field or one piece of JSON text replaced by a hostile value; odd,
+descriptors, and one for each kind of format-4 layer, with one field or one piece of JSON
+text replaced by a hostile value; odd,
 degenerate and corrupt image files), runs each in a worker process (``info`` and ``synth``
 for a descriptor, ``analyze`` for an image, then an evaluation of what was accepted) and
 prints: cases tried, accepted, clean errors (exit 1 with one line), tracebacks (anything
@@ -351,9 +352,32 @@ class _Worker:
 
 
 def _bundled_texts() -> list[str]:
+    """The bundled descriptors' texts, and each kind of format-4 layer in one: a bundled
+    descriptor without that kind with a layer of it on channel 0 (:func:`_with_layers`)."""
     from .. import scenes as bundled
 
-    return [bundled.descriptor(n).read_text() for n in bundled.names("descriptor")]
+    texts = [bundled.descriptor(n).read_text() for n in bundled.names("descriptor")]
+    return texts + _with_layers(texts)
+
+
+def _with_layers(texts: list[str]) -> list[str]:
+    """For each format-4 kind no text holds, the first text with a layer of it added to
+    channel 0 (a lines layer: the channel's first noise as its field, a ridge profile)."""
+    from dataclasses import replace
+
+    from ..descriptor import Descriptor
+    from ..kinds.lines import PROFILE_BINS, LinesParams
+
+    out = []
+    if not any('"kind":"lines"' in t for t in texts):
+        d = Descriptor.from_json(texts[0])
+        ch = d.channels[0]
+        x = np.linspace(-2.0, 2.0, PROFILE_BINS)
+        layer = LinesParams(0.5 * ch.noises[0].weight, (replace(ch.noises[0], weight=1.0),),
+                            (-2.0, 2.0), tuple(np.exp(-x * x / 0.125).tolist()))
+        chans = (replace(ch, layers=(*ch.layers, layer)), *d.channels[1:])
+        out.append(d.replace(channels=chans).to_json())
+    return out
 
 
 def run_fuzz(descriptors: int, images: int, seed: int = 0, timeout: float = 120.0,

@@ -180,6 +180,13 @@ class LinesParams(LayerParams):
         return tuple(replace(n, weight=float(np.float32(wk) / norm))
                      for n, wk in zip(self.noises, w))
 
+    def stored(self) -> LinesParams:
+        """The layer as a descriptor file stores it (float32 numbers, 8-bit profile):
+        what a saved and loaded descriptor evaluates."""
+        from ..descriptor import _Parser
+
+        return LinesParams.from_json(_Parser("lines"), self.to_json(), "lines")
+
     def mean(self) -> float:
         """``E[P(Z)]``, ``Z ~ N(0, 1)`` (what the layer subtracts)."""
         return profile_moments(self.input_range, self.profile)[0]
