@@ -60,6 +60,11 @@ class AnalysisOptions:
         all than the paper method's count for the example
         (:func:`mi_gabor.analysis.spectral_fit.fit_channels`' ``extra``); a value > 0
         is a hard cap, with no extra noises.
+    lines : bool
+        ``"spectral"`` only: add a lines layer (:mod:`mi_gabor.kinds.lines`) to each
+        channel where one lowers the structure distance without raising the predicted
+        spectrum distances by more than 5 % (:mod:`mi_gabor.analysis.lines_fit`);
+        default True.
     """
 
     levels: int = 3
@@ -71,6 +76,7 @@ class AnalysisOptions:
     max_noises: int = 9
     method: str = "spectral"
     noise_budget: int = 0
+    lines: bool = True
 
     def __post_init__(self) -> None:
         def integer(name: str, lo: int, hi: int) -> None:
@@ -89,6 +95,8 @@ class AnalysisOptions:
             raise MiGaborError(
                 f"method must be one of {', '.join(METHODS)}, got {self.method!r}."
             )
+        if not isinstance(self.lines, bool):
+            raise MiGaborError(f"lines must be true or false, got {self.lines!r}.")
         g = self.min_gain
         if isinstance(g, bool) or not isinstance(g, (int, float)) or not (
             math.isfinite(g) and g >= 1.0

@@ -220,6 +220,10 @@ def analyze_with_details(
         clock.begin("spectral fit")
         desc = spectral_descriptor(desc, pca.channels, chans, opts,
                                    progress=lambda f: clock.sub("", f))
+        if opts.lines:
+            from .lines_fit import fit_lines
+
+            desc = fit_lines(desc, pca.channels)
         relaxation = RelaxationResult(
             [np.array([n.weight for n in c.noises]) for c in desc.channels],
             [np.zeros(0) for _ in desc.channels], [np.zeros(0) for _ in desc.channels], [],
