@@ -37,8 +37,6 @@ from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
-from scipy import optimize
-from threadpoolctl import threadpool_limits
 
 from mi_gabor.descriptor import (
     Channel,
@@ -56,6 +54,8 @@ from mi_gabor.kinds.lines import (
 )
 from mi_gabor.measure import band_statistics, structure_distance, welch_spectrum
 
+from . import lbfgsb
+from . import reproducible as rp
 from .lines_model import field_thetas
 from .spectral_judge import Judge
 from .spectral_model import N_PARAMS, SpectralGrid, noise_theta, theta_noise
@@ -78,11 +78,9 @@ SECOND_LOBE = 0.25
 SPECTRUM_SLACK = 0.05
 #: A proposal is kept if it lowers the channel's structure distance by this fraction.
 MIN_GAIN = 0.05
-#: Channels whose variance is below this share of the total are left alone.
-MIN_VARIANCE_SHARE = 0.1
 #: L-BFGS iterations of the noises' refit under a lines layer, and its grid's blocks
 #: per side.
-REFIT_ITERATIONS = 40
+REFIT_ITERATIONS = 25
 REFIT_SIDE = 32
 #: The ridge width of every proposal (standard deviations of the unit field).
 WIDTH = 0.25
@@ -93,6 +91,8 @@ SCREEN_SLACK = 0.05
 REFITS = 2
 #: Nodes of the tabulated profile covariance over each half of [-1, 1].
 RHO_NODES = 1025
+#: Smallest side of the screening syntheses, pixels.
+SCREEN_SIDE = 128
 #: Seeds of the screening syntheses.
 SEEDS = (0, 1)
 #: Smoothing (bins of the judge's crop grid) of the spectra whose ratio is H's gain.
@@ -123,6 +123,8 @@ class Proposal:
     judged : tuple of float
         Predicted ``(log-spectrum distance, TV)`` of the RGB spectra, H included
         through ``gain``.
+    syntheses : tuple
+        ``(seed, (statistics, image, mapped image))`` of its syntheses so far.
     """
 
     params: LinesParams
@@ -135,6 +137,7 @@ class Proposal:
     structure: float = math.inf
     gain: np.ndarray | None = None
     judged: tuple[float, float] = (math.inf, math.inf)
+    syntheses: tuple = ()
 
 
 def lowpass_lobes(thetas: np.ndarray, fc: float) -> np.ndarray:
@@ -143,17 +146,18 @@ def lowpass_lobes(thetas: np.ndarray, fc: float) -> np.ndarray:
     I / fc^2)^-1`` and centre ``C' C^-1 c``, with the variance the low-pass keeps
     (``2 pi fc^2 N(c; 0, C + fc^2 I)`` of it; the lobes' cross term is left out)."""
     out = []
+    eye = np.eye(2)
     for logv, cx, cy, ls1, ls2, phi in np.asarray(thetas, dtype=float).reshape(-1, N_PARAMS):
         R = np.array([[math.cos(phi), -math.sin(phi)], [math.sin(phi), math.cos(phi)]])
-        C = R @ np.diag([math.exp(2 * ls1), math.exp(2 * ls2)]) @ R.T
+        C = rp.matmul(R * np.array([math.exp(2 * ls1), math.exp(2 * ls2)]), R.T)
         c = np.array([cx, cy])
-        Ci = np.linalg.inv(C)
-        C2 = np.linalg.inv(Ci + np.eye(2) / fc**2)
-        c2 = C2 @ Ci @ c
-        S = C + fc**2 * np.eye(2)
-        kept = 2 * math.pi * fc**2 * math.exp(-0.5 * c @ np.linalg.solve(S, c)) / (
-            2 * math.pi * math.sqrt(np.linalg.det(S)))
-        vals, vecs = np.linalg.eigh(C2)
+        Ci = rp.inv(C)
+        C2 = rp.inv(Ci + eye / fc**2)
+        c2 = rp.matmul(rp.matmul(C2, Ci), c)
+        S = C + fc**2 * eye
+        q = float(rp.matmul(c, rp.matmul(rp.inv(S), c)))
+        kept = fc**2 * math.exp(-0.5 * q) / math.sqrt(rp.det(S))
+        vals, vecs = rp.eigh(C2)
         angle = math.atan2(vecs[1, 1], vecs[0, 1])
         out.append([logv + math.log(max(kept, 1e-300)), c2[0], c2[1],
                     0.5 * math.log(vals[1]), 0.5 * math.log(vals[0]), angle])
@@ -162,14 +166,30 @@ def lowpass_lobes(thetas: np.ndarray, fc: float) -> np.ndarray:
 
 def field_noises(thetas: np.ndarray, fc: float) -> tuple[GaborNoise, ...]:
     """The field of cut ``fc``: the strongest low-passed lobe, and the next if it holds
-    at least ``SECOND_LOBE`` of its variance (at most ``FIELD_NOISES``)."""
+    at least ``SECOND_LOBE`` of its variance (else a copy of weight 0), each as a centred
+    (zero-frequency) noise of the lobe pair's second moment ``C' + c' c'^T``: every
+    field then has one structure (one kind of noise, :data:`FIELD_IMPULSES` impulses),
+    and the evaluator one kernel for all the proposals and the channel without lines (a
+    zero weight), which a cold analysis compiles once."""
     lobes = lowpass_lobes(thetas, fc)
-    order = np.argsort(-lobes[:, 0])
+    order = [int(i) for i in np.argsort(-lobes[:, 0])]
+    # always FIELD_NOISES noises (a weak or missing one with weight 0): the kernel
+    # specialises on the count
     keep = [order[0]] + [i for i in order[1:FIELD_NOISES]
                          if math.exp(lobes[i, 0] - lobes[order[0], 0]) >= SECOND_LOBE]
-    noises = [theta_noise(lobes[i], FIELD_IMPULSES) for i in keep]
-    top = max(n.weight for n in noises)
-    return tuple(replace(n, weight=n.weight / top) for n in noises)
+    noises = []
+    for i in keep + [order[0]] * (FIELD_NOISES - len(keep)):
+        logv, cx, cy, ls1, ls2, phi = lobes[i]
+        R = np.array([[math.cos(phi), -math.sin(phi)], [math.sin(phi), math.cos(phi)]])
+        M = rp.matmul(R * np.array([math.exp(2 * ls1), math.exp(2 * ls2)]), R.T)
+        M = M + np.array([[cx * cx, cx * cy], [cx * cy, cy * cy]])
+        vals, vecs = rp.eigh(M)
+        angle = math.atan2(vecs[1, 1], vecs[0, 1])
+        centred = [logv, 0.0, 0.0, 0.5 * math.log(vals[1]), 0.5 * math.log(vals[0]), angle]
+        noises.append(theta_noise(centred, FIELD_IMPULSES))
+    top = noises[0].weight
+    return tuple(replace(n, weight=n.weight / top if k < len(keep) else 0.0)
+                 for k, n in enumerate(noises))
 
 
 def ridge(eps: float, sign: float) -> tuple[tuple[float, float], tuple[float, ...]]:
@@ -177,20 +197,47 @@ def ridge(eps: float, sign: float) -> tuple[tuple[float, float], tuple[float, ..
     (within [1, 3]): the table's steps resolve the ridge, it is 0 beyond."""
     r = min(max(8.0 * eps, 1.0), 3.0)
     x = np.linspace(-r, r, PROFILE_BINS)
-    return (-r, r), tuple((sign * np.exp(-x * x / (2 * eps * eps))).tolist())
+    return (-r, r), tuple((sign * rp.exp_neg(-x * x / (2 * eps * eps))).tolist())
 
 
 def refit_weights(unit: np.ndarray, target: np.ndarray, fixed: np.ndarray,
                   live: np.ndarray) -> np.ndarray:
     """Squared weights ``u >= 0`` of noises of unit-variance spectra ``unit`` (K, H, W)
     so that ``sum_k u_k unit_k + fixed`` matches ``target`` in relative error over the
-    bins ``live``."""
+    bins ``live`` (weighted by ``1 + target / mean``: where the energy is, for the TV):
+    least squares with ``u >= 0`` (:func:`_nnls` on the normal equations, sums by
+    ``einsum``: no BLAS, the same bits on every CPU)."""
     t = target[live]
-    A = (unit[:, live] / t).T
-    b = 1.0 - fixed[live] / t
-    with threadpool_limits(limits=1, user_api="blas"):
-        u, _ = optimize.nnls(A, b, maxiter=50 * A.shape[1])
-    return u
+    # relative errors (the log distance), bins of more than the mean power weighted up
+    # by their power (the TV: normalised energy)
+    w = np.sqrt(1.0 + t / t.mean())
+    A = unit[:, live] * (w / t)  # (K, n)
+    b = (1.0 - fixed[live] / t) * w
+    G = np.einsum("kn,jn->kj", A, A)
+    r = np.einsum("kn,n->k", A, b)
+    return _nnls(G.tolist(), r.tolist())
+
+
+def _nnls(G: list[list[float]], r: list[float], sweeps: int = 500,
+          tol: float = 1e-13) -> np.ndarray:
+    """``argmin_{u >= 0} u^T G u / 2 - r^T u`` for a small symmetric positive
+    semi-definite ``G``, by cyclic coordinate descent in Python floats (exact per
+    coordinate; the same operations, so the same bits, on every CPU)."""
+    n = len(r)
+    u = [0.0] * n
+    for _ in range(sweeps):
+        change = 0.0
+        for i in range(n):
+            gii = G[i][i]
+            if gii <= 0.0:
+                continue
+            rest = r[i] - sum(G[i][j] * u[j] for j in range(n) if j != i)
+            new = max(0.0, rest / gii)
+            change = max(change, abs(new - u[i]) * math.sqrt(gii))
+            u[i] = new
+        if change <= tol * max(1.0, math.sqrt(sum(x * x for x in r))):
+            break
+    return np.array(u)
 
 
 def refit_noises(target: np.ndarray, noises: Sequence[GaborNoise], fixed: np.ndarray,
@@ -198,7 +245,8 @@ def refit_noises(target: np.ndarray, noises: Sequence[GaborNoise], fixed: np.nda
     """The channel's noises refitted (every parameter; a centred noise stays centred)
     so that their spectrum plus ``fixed`` (the lines layer's) is ``target`` (the
     channel's model spectrum without lines) in log scale over the bins ``live``: L-BFGS
-    on the mean squared log ratio, on blocks of :data:`REFIT_SIDE` per side."""
+    on the mean squared log ratio (weighted as :func:`refit_weights` weights), on blocks
+    of :data:`REFIT_SIDE` per side."""
     from .spectral_fit import EPS
     from .spectral_model import pool
 
@@ -207,9 +255,12 @@ def refit_noises(target: np.ndarray, noises: Sequence[GaborNoise], fixed: np.nda
     grid = SpectralGrid((h, w), pool=p)
     variance = float(target.mean())
     eps = EPS * variance + 1e-30
-    weight = pool(live.astype(float), p) == 1.0
+    pooled = pool(target, p)
+    keep = pool(live.astype(float), p) == 1.0
+    # as refit_weights: relative errors, bins above the mean power weighted by it
+    weight = keep * (1.0 + pooled / pooled[keep].mean())
     weight = weight / weight.sum()
-    log_target = np.log(pool(target, p) + eps)
+    log_target = rp.log(pooled + eps)
     base = pool(fixed, p) + eps
     thetas = np.array([noise_theta(n) for n in noises]).reshape(-1, N_PARAMS)
     n = len(thetas)
@@ -230,15 +281,11 @@ def refit_noises(target: np.ndarray, noises: Sequence[GaborNoise], fixed: np.nda
         x[free] = y * scale
         model, cache = grid.spectrum(x.reshape(n, N_PARAMS))
         m = model + base
-        r = np.log(m) - log_target
+        r = rp.log(m) - log_target
         grad = grid.gradient(cache, 2.0 * weight * r / m).ravel()
         return float(np.sum(weight * r * r)), grad[free] * scale
 
-    # One BLAS thread: L-BFGS-B's BLAS calls are on a few dozen numbers (see
-    # spectral_fit.fit_channels).
-    with threadpool_limits(limits=1, user_api="blas"):
-        res = optimize.minimize(loss, full[free] / scale, jac=True, method="L-BFGS-B",
-                                bounds=bounds, options={"maxiter": iterations})
+    res = lbfgsb.minimize(loss, full[free] / scale, bounds, maxiter=iterations)
     full[free] = res.x * scale
     out = full.reshape(n, N_PARAMS)
     return tuple(theta_noise(t, x.impulses_per_cell) for t, x in zip(out, noises))
@@ -263,7 +310,7 @@ class ChannelLines:
     def __init__(self, values: np.ndarray, channel: Channel, k: int, judge: Judge,
                  spectra: Sequence[np.ndarray | None]):
         self.values = np.asarray(values, dtype=float)
-        self.ref = band_statistics(self.values)
+        self.ref = band_statistics(self.values, fast=True)
         self.channel = channel
         self.k = k
         self.judge = judge
@@ -274,14 +321,15 @@ class ChannelLines:
         unit = self.thetas.copy()
         unit[:, 0] = 0.0
         self.unit = np.stack([self.grid.spectrum(t[None])[0] for t in unit])
-        self.model = np.tensordot(np.exp(self.thetas[:, 0]), self.unit, axes=1)
+        self.weights2 = rp.exp(self.thetas[:, 0])
+        self.model = np.einsum("k,khw->hw", self.weights2, self.unit)
         self.live = self.model > 1e-3 * self.model.mean()
         self.live[h // 2, w // 2] = False
         self.variance = float(self.model.mean())
         self.crop_unit = np.stack([self.judge.channel_spectrum(t[None]) for t in unit])
         self.lag_window = _hann_lags(judge.crop, judge.crop)
         linear = self.spectra.copy()
-        linear[k] = np.tensordot(np.exp(self.thetas[:, 0]), self.crop_unit, axes=1)
+        linear[k] = np.einsum("k,khw->hw", self.weights2, self.crop_unit)
         self.baseline = judge.distances(linear)
         self._rho: dict[float, tuple[np.ndarray, np.ndarray]] = {}
         self._cov: dict[tuple, Any] = {}
@@ -332,10 +380,11 @@ class ChannelLines:
             spectra.append(np.maximum(np.real(np.fft.fft2(cov)), 0.0) * w2)
         lines_ex = np.fft.fftshift(spectra[0])
         u = refit_weights(self.unit, self.model, lines_ex, self.live)
+        # zero weights kept: the same structure, so the same kernel, for every proposal
         noises = tuple(replace(n, weight=math.sqrt(float(ui)))
-                       for n, ui in zip(self.channel.noises, u) if ui > 0)
+                       for n, ui in zip(self.channel.noises, u))
         return Proposal(params, noises, fc, share, lines_ex, spectra[1],
-                        np.tensordot(u, self.crop_unit, axes=1))
+                        np.einsum("k,khw->hw", u, self.crop_unit))
 
     def judge_h(self, crop_spectrum: np.ndarray, gain: np.ndarray) -> tuple[float, float]:
         """The judged RGB distances with this channel's Welch spectrum ``crop_spectrum``
@@ -344,24 +393,31 @@ class ChannelLines:
         spectra[self.k] = crop_spectrum * gain
         return self.judge.distances(spectra)
 
-    def evaluate(self, p: Proposal | None, seeds: Sequence[int]) -> Proposal | tuple:
-        """``p`` with its structure distance, H's gain and its judged distances, from
-        syntheses at the example's size (the channel without lines for None: its
+    def evaluate(self, p: Proposal | None, seeds: Sequence[int],
+                 gain: bool = True) -> Proposal | tuple:
+        """``p`` with the mean structure distance of its syntheses of ``seeds`` (those
+        of earlier evaluations of the same proposal included) and, with ``gain``, H's
+        gain and its judged distances (the channel without lines for None: its
         ``(structure, gain, judged, statistics)``)."""
         channel = self.channel if p is None else replace(self.channel, noises=p.noises)
-        layers = () if p is None else (p.params,)
-        dist, gains, stats = [], [], None
+        # the channel without lines as one with a layer of weight 0: the same values,
+        # and the kernel of the proposals (compiled once)
+        layers = (replace(self.propose(CUTS[0], WIDTH, 1.0, SHARES[0]).params, weight=0.0),
+                  ) if p is None else (p.params,)
+        done = {} if p is None else dict(p.syntheses)
         for seed in seeds:
-            st, gain = _synthesis(self.values, channel, layers, seed, self.judge.crop)
-            dist.append(structure_distance(self.ref, st))
-            gains.append(gain)
-            stats = st if stats is None else stats
-        gain = np.mean(gains, axis=0)
+            if seed not in done:
+                done[seed] = _synthesis(self.values, channel, layers, seed)
+        dist = [structure_distance(self.ref, done[s][0]) for s in done]
         if p is None:
-            linear = np.tensordot(np.exp(self.thetas[:, 0]), self.crop_unit, axes=1)
-            return float(np.mean(dist)), gain, self.judge_h(linear, gain), stats
-        judged = self.judge_h(p.noise_crop + p.lines_crop, gain)
-        return replace(p, structure=float(np.mean(dist)), gain=gain, judged=judged)
+            g = _gain([done[s] for s in done], self.judge.crop)
+            linear = np.einsum("k,khw->hw", self.weights2, self.crop_unit)
+            return float(np.mean(dist)), g, self.judge_h(linear, g), done[seeds[0]][0]
+        p = replace(p, structure=float(np.mean(dist)), syntheses=tuple(done.items()))
+        if not gain:
+            return p
+        g = _gain([done[s] for s in done], self.judge.crop)
+        return replace(p, gain=g, judged=self.judge_h(p.noise_crop + p.lines_crop, g))
 
     def refit(self, p: Proposal, plain_gain: np.ndarray) -> Proposal:
         """``p`` with the channel's noises refitted, every parameter
@@ -403,28 +459,41 @@ def _to_grid(crop: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
     return crop[np.ix_(iy, ix)]
 
 
-def _synthesis(values: np.ndarray, channel: Channel, layers: tuple, seed: int, crop: int):
-    """The channel synthesized at the example's size (its noises and ``layers``) and
-    mapped onto the example channel's values rank for rank (what H approximates): its
-    band statistics, and H's gain, the ratio of the mapped image's Welch spectrum to the
-    unmapped one's (smoothed over ``GAIN_SMOOTHING`` bins: the same realisation, so the
-    ratio keeps little of either's estimation noise)."""
+def _synthesis(values: np.ndarray, channel: Channel, layers: tuple,
+               seed: int) -> tuple[Any, np.ndarray, np.ndarray]:
+    """The channel synthesized (its noises and ``layers``; at the example's size, at
+    least ``SCREEN_SIDE`` per side: a smaller synthesis's statistics are too noisy) and
+    mapped onto the example channel's values rank for rank (what H approximates):
+    ``(band statistics of the mapped image, image, mapped image)``."""
     from mi_gabor.texture import synthesize
 
-    from .power_spectrum import smooth
-
-    h, w = values.shape
+    h, w = (max(n, SCREEN_SIDE) for n in values.shape)
     desc = Descriptor(ExampleInfo(w, h, 1), ColorTransform((0.0,) * 3, ((1.0,),) * 3),
                       (replace(channel, layers=layers, histogram=HistogramMap.identity()),),
                       seed=seed)
     z = synthesize(desc, w, h, stage="noise")[..., 0].astype(np.float64)
     order = np.argsort(z.ravel(), kind="stable")
+    target = np.sort(values.ravel())
     mapped = np.empty(z.size)
-    mapped[order] = np.sort(values.ravel())
+    mapped[order] = np.interp((np.arange(z.size) + 0.5) * (target.size / z.size) - 0.5,
+                              np.arange(target.size), target)
     mapped = mapped.reshape(z.shape)
-    before, after = (np.fft.ifftshift(smooth(np.fft.fftshift(welch_spectrum(x[..., None], crop)[0]),
-                                             GAIN_SMOOTHING)) for x in (z, mapped))
-    return band_statistics(mapped), after / np.maximum(before, 1e-12 * before.max())
+    return band_statistics(mapped, fast=True), z, mapped
+
+
+def _gain(syntheses: Sequence[tuple[Any, np.ndarray, np.ndarray]], crop: int) -> np.ndarray:
+    """H's gain on the Welch spectrum of crop side ``crop`` (unshifted): the mean over
+    the syntheses of the mapped image's spectrum over the unmapped one's (each smoothed
+    over ``GAIN_SMOOTHING`` bins; the same realisation, so the ratio keeps little of
+    either's estimation noise)."""
+    from .power_spectrum import smooth
+
+    out = []
+    for _, z, mapped in syntheses:
+        before, after = (np.fft.ifftshift(smooth(np.fft.fftshift(
+            welch_spectrum(x[..., None], crop)[0]), GAIN_SMOOTHING)) for x in (z, mapped))
+        out.append(after / np.maximum(before, 1e-12 * before.max()))
+    return np.mean(out, axis=0)
 
 
 def fit_lines(descriptor: Descriptor, values: np.ndarray,
@@ -439,8 +508,9 @@ def fit_lines(descriptor: Descriptor, values: np.ndarray,
     values : ndarray, shape (H, W, n)
         The decorrelated channels of the example.
     channels : sequence of int, optional
-        Channels to try (default: those with at least ``MIN_VARIANCE_SHARE`` of the
-        variance).
+        Channels to try (default: the one of most variance, the PCA's first: the
+        structure is measured on the luminance, and each channel tried costs its own
+        kernel in a cold analysis).
 
     Returns
     -------
@@ -451,7 +521,7 @@ def fit_lines(descriptor: Descriptor, values: np.ndarray,
                   gray=descriptor.example.channels == 1)
     var = np.array([values[..., c].var() for c in range(n)])
     if channels is None:
-        channels = [c for c in range(n) if var[c] >= MIN_VARIANCE_SHARE * var.sum()]
+        channels = [int(np.argmax(var))]
     base = [judge.channel_spectrum_h(np.array([noise_theta(x) for x in ch.noises]).reshape(
         -1, N_PARAMS), c) if ch.noises else None for c, ch in enumerate(descriptor.channels)]
     out = list(descriptor.channels)
@@ -474,12 +544,13 @@ def fit_channel(values: np.ndarray, channel: Channel, k: int, judge: Judge,
        skewness against it.
     2. Per cut, the proposal of ridge width ``WIDTH`` and the first of ``SHARES``, if its
        judged distances before H are within ``SCREEN_SLACK`` of the spectrum's limit,
-       synthesized: its structure distance, gain and judged distances after H; then, at
-       the best cut, the other sign, and the other shares with the better sign.
-    3. The best by structure distance among those within ``SCREEN_SLACK`` after H, its
-       noises refitted (:meth:`ChannelLines.refit`): kept if its judged distances are
-       within ``SPECTRUM_SLACK`` and its structure distance at least ``MIN_GAIN`` below
-       the channel's without lines.
+       synthesized on the first seed: its structure distance; then, at the best cut,
+       the other sign, and the other shares with the better sign.
+    3. The ``REFITS`` best in turn, synthesized on every seed (their structure distance,
+       H's gain, the judged distances after H): the first at least ``MIN_GAIN``
+       below the channel's structure distance without lines and within
+       ``SCREEN_SLACK`` after H, its noises refitted (:meth:`ChannelLines.refit`), is
+       kept if its judged distances are within ``SPECTRUM_SLACK``.
     """
     fitter = ChannelLines(values, channel, k, judge, spectra)
     before, plain_gain, plain_judged, plain = fitter.evaluate(None, SEEDS)
@@ -494,7 +565,7 @@ def fit_channel(values: np.ndarray, channel: Channel, k: int, judge: Judge,
         judged = fitter.judge.distances([*spectra[:k], p.noise_crop + p.lines_crop,
                                          *spectra[k + 1:]])
         if fitter.fits(judged, linear, SCREEN_SLACK):
-            tried.append(fitter.evaluate(p, SEEDS))
+            tried.append(fitter.evaluate(p, SEEDS[:1], gain=False))
 
     for fc in CUTS:
         attempt(fc, sign, SHARES[0])
@@ -505,11 +576,12 @@ def fit_channel(values: np.ndarray, channel: Channel, k: int, judge: Judge,
     best = min(tried, key=lambda p: p.structure)
     for share in SHARES[1:]:
         attempt(best.cut, 1.0 if max(best.params.profile) > 0 else -1.0, share)
-    ranked = sorted((p for p in tried if fitter.fits(p.judged, plain_judged, SCREEN_SLACK)),
-                    key=lambda p: p.structure)
-    for p in ranked[:REFITS]:
-        if p.structure > (1.0 - MIN_GAIN) * before:
-            break
+    # the best few in turn, on every seed, with H's gain
+    for p in sorted(tried, key=lambda p: p.structure)[:REFITS]:
+        p = fitter.evaluate(p, SEEDS)
+        if (p.structure > (1.0 - MIN_GAIN) * before
+                or not fitter.fits(p.judged, plain_judged, SCREEN_SLACK)):
+            continue
         q = fitter.refit(p, plain_gain)
         if fitter.fits(q.judged, plain_judged):
             return q

@@ -9,6 +9,9 @@
 5. A solid texture inside objects cut open, and frames of a 4D (animated) texture.
 6. Sub-texture synthesis: small noisy pieces cropped from structured textures, analysed
    and synthesized.
+7. (Issue 17, not the paper's.) Example | Gaussian oracle | ours without lines layers |
+   ours (with the lines layers the analysis keeps), each with its structure ratio, and
+   their band statistics (kurtosis and magnitude CV per band) as a small plot.
 """
 
 from __future__ import annotations
@@ -39,9 +42,11 @@ def make_figure(
     """Write figure ``number`` into ``out`` and return the files written."""
     from mi_gabor.variant import ensure_variant
 
-    makers = {1: figure1, 2: figure2, 3: figure3, 4: figure4, 5: figure5, 6: figure6}
+    makers = {1: figure1, 2: figure2, 3: figure3, 4: figure4, 5: figure5, 6: figure6,
+              7: figure7}
     if number not in makers:
-        raise MiGaborError(f"there is no figure {number}; the paper has figures 1 to 6.")
+        raise MiGaborError(f"there is no figure {number}; the paper has figures 1 to 6, "
+                           "and 7 is issue 17's structure comparison.")
     # Inputs first, so that a bad one leaves no empty output folder behind.
     if number == 2:
         examples = _figure2_example(examples)
@@ -311,3 +316,112 @@ def figure6(out: Path, *, size: int = 256, seed: int = 0, fast: bool = False, **
     path = out / "figure6.png"
     write_image(path, fig)
     return [path]
+
+
+#: Figure 7's examples: unseen crops and bundled examples with lines, veins and grain.
+FIGURE7_EXAMPLES = ("gravel", "marble_veins", "carpet", "grass", "coffee_wood")
+#: Seeds whose mean structure distance each caption gives (the images are of ``seed``).
+FIGURE7_SEEDS = (0, 1, 2, 3)
+#: Plot colours: example, oracle, ours without lines, ours.
+_PLOT_COLOURS = ((0, 0, 0), (150, 150, 150), (40, 90, 220), (220, 40, 40))
+
+
+def _example_by_name(name: str) -> np.ndarray:
+    """A bundled example or an unseen crop (:mod:`.unseen`), by name."""
+    from .unseen import CROPS, unseen_example
+
+    if name in CROPS:
+        return unseen_example(name)
+    return read_image(bundled.example(name), min_size=16)
+
+
+def _stats_plot(stats: list, size: int) -> np.ndarray:
+    """The band statistics of each image as two small plots, one above the other: ln
+    kurtosis and magnitude CV against the band (scales fine to coarse, the orientations
+    of each scale in turn), one polyline per image (:data:`_PLOT_COLOURS`); dashed the
+    Gaussian field's values (ln 3, 0.523)."""
+    from PIL import Image, ImageDraw, ImageFont
+
+    from mi_gabor.band_statistics import GAUSSIAN_KURTOSIS, RAYLEIGH_CV
+
+    font = ImageFont.load_default()
+    img = Image.new("RGB", (size, size), (255, 255, 255))
+    draw = ImageDraw.Draw(img)
+    half = size // 2
+    panels = [("ln kurt", [np.log(s.kurtosis).ravel() for s in stats],
+               math.log(GAUSSIAN_KURTOSIS)),
+              ("mag CV", [s.magnitude_cv.ravel() for s in stats], RAYLEIGH_CV)]
+    for k, (label, series, gauss) in enumerate(panels):
+        y0, y1 = k * half + 14, (k + 1) * half - 4
+        lo = min(min(float(np.min(v)) for v in series), gauss)
+        hi = max(max(float(np.max(v)) for v in series), gauss)
+        span = max(hi - lo, 1e-6)
+
+        def pt(i: int, v: float, n: int, y0=y0, y1=y1, lo=lo, span=span) -> tuple[int, int]:
+            return (6 + round(i * (size - 12) / max(n - 1, 1)),
+                    round(y1 - (v - lo) / span * (y1 - y0)))
+
+        n = len(series[0])
+        gy = pt(0, gauss, n)[1]
+        for x in range(6, size - 6, 6):
+            draw.line([(x, gy), (x + 3, gy)], fill=(190, 190, 190))
+        for v, colour in zip(series, _PLOT_COLOURS):
+            draw.line([pt(i, float(v[i]), n) for i in range(n)], fill=colour, width=2)
+        draw.text((6, k * half + 1), f"{label} {lo:.2f}..{hi:.2f}", fill=(0, 0, 0), font=font)
+    return np.asarray(img, dtype=np.float64) / 255.0
+
+
+def figure7(out: Path, *, size: int = 256, seed: int = 0, fast: bool = False, **_) -> list[Path]:
+    """Issue 17's structure comparison (see the module notes); also ``figure7.json``, the
+    structure ratios (means over ``FIGURE7_SEEDS``) and which channels got lines."""
+    import json
+
+    from mi_gabor.analysis import analyze
+    from mi_gabor.measure import band_statistics, structure_distance
+    from mi_gabor.texture import synthesize
+
+    from .gaussian_oracle import STRUCTURE_ORACLE, gaussian_oracle, oracle_structure
+
+    names = FIGURE7_EXAMPLES[:2] if fast else FIGURE7_EXAMPLES
+    size = 96 if fast else size
+    seeds = FIGURE7_SEEDS[:2] if fast else FIGURE7_SEEDS
+    shape = (size, size)
+    rows, table = [], {}
+    for name in names:
+        ex = _example_by_name(name)
+        ref = band_statistics(ex)
+        oracle = oracle_structure(ex, shape, seeds)["structure"]
+        today = analyze(ex, seed=0, lines=False, name=name)
+        ours = analyze(ex, seed=0, name=name)
+
+        def image(d, s, gray=ex.ndim == 2):
+            img = np.clip(synthesize(d, size, size, seed=s), 0.0, 1.0)
+            return img[..., 0] if gray else img
+
+        makers = {"oracle": lambda s, ex=ex: gaussian_oracle(ex, shape, s, **STRUCTURE_ORACLE),
+                  "today": lambda s, d=today: image(d, s), "ours": lambda s, d=ours: image(d, s)}
+        ratios = {m: float(np.mean([structure_distance(ref, make(s)) for s in seeds])) / oracle
+                  for m, make in makers.items()}
+        shown = {m: np.clip(make(seed), 0.0, 1.0) for m, make in makers.items()}
+        lines = [c for c, ch in enumerate(ours.channels) if ch.layers]
+        table[name] = {"structure_ratio": ratios, "lines_channels": lines}
+        plot = _stats_plot([ref] + [band_statistics(shown[m]) for m in makers], size)
+        rows.append([
+            Cell(ex, f"example {ex.shape[1]}x{ex.shape[0]}"),
+            Cell(shown["oracle"], f"Gaussian oracle: ratio {ratios['oracle']:.2f}"),
+            Cell(shown["today"], f"ours without lines: ratio {ratios['today']:.2f}"),
+            Cell(shown["ours"], f"ours: ratio {ratios['ours']:.2f}, lines on "
+                                + (f"channel {', '.join(map(str, lines))}" if lines
+                                   else "no channel")),
+            Cell(plot, "band statistics: example black, oracle gray, without lines blue, "
+                       "ours red"),
+        ])
+    fig = montage(rows, cell=size, row_labels=list(names),
+                  title=f"Figure 7 (issue 17): structure ratio = structure distance over the "
+                        f"Gaussian oracle's (means of seeds {list(seeds)}; images of seed {seed})")
+    path = out / "figure7.png"
+    write_image(path, fig)
+    data = out / "figure7.json"
+    data.write_text(json.dumps({"size": size, "seeds": list(seeds), "textures": table},
+                               indent=1) + "\n")
+    return [path, data]

@@ -124,14 +124,23 @@ def band_responses(image: np.ndarray) -> np.ndarray:
     return np.stack([np.stack(list(bands)) for bands in _responses(image)])
 
 
-def band_statistics(image: np.ndarray) -> BandStatistics:
+def band_statistics(image: np.ndarray, fast: bool = False) -> BandStatistics:
     """The four groups of statistics of :class:`BandStatistics` of one image.
 
     A band without energy (a constant image, or nothing at its frequencies) gets the
     Gaussian field's values: kurtosis 3, CV 0.523, correlations 0. Memory: the
     ``2H x 2W`` spectrum and one band's response at a time, and the magnitudes of all
     bands (``S O H W`` float64).
+
+    ``fast``: for comparing many images with one another (the analysis's lines fit;
+    the metrics do not use it): float32, and scale ``s`` measured on the image
+    halved ``s`` times (2 x 2 means; its filter is then at 1/4 cycle per pixel, a band
+    the halving barely touches), the correlation across scales on the finer magnitude
+    halved once more: statistics of nearly the same expectation from fewer pixels,
+    about 3x faster (a 128^2 image: 20 -> 7 ms).
     """
+    if fast:
+        return _fast_statistics(image)
     kurt = np.full((len(SCALES), ORIENTATIONS), GAUSSIAN_KURTOSIS)
     skew = np.zeros(kurt.shape)
     cv = np.full(kurt.shape, RAYLEIGH_CV)
@@ -238,20 +247,87 @@ def _responses(image: np.ndarray):
         yield (np.fft.ifft2(spectrum * bank[s, o])[:h, :w] for o in range(ORIENTATIONS))
 
 
-@lru_cache(maxsize=8)
-def _bank(h: int, w: int) -> np.ndarray:
-    """The filters on an ``h x w`` unshifted FFT grid, shape (S, O, h, w), read-only."""
+def _halve(img: np.ndarray) -> np.ndarray:
+    """2 x 2 means (an odd last row or column dropped)."""
+    h, w = img.shape[0] // 2 * 2, img.shape[1] // 2 * 2
+    return img[:h, :w].reshape(h // 2, 2, w // 2, 2).mean(axis=(1, 3))
+
+
+def _fast_statistics(image: np.ndarray) -> BandStatistics:
+    """:func:`band_statistics` with ``fast`` (see there)."""
+    lum = luminance(image).astype(np.float32)
+    kurt = np.full((len(SCALES), ORIENTATIONS), GAUSSIAN_KURTOSIS)
+    skew = np.zeros(kurt.shape)
+    cv = np.full(kurt.shape, RAYLEIGH_CV)
+    energy = np.zeros(kurt.shape)
+    mags = []  # per scale, (O, h_s, w_s)
+    for s in range(len(SCALES)):
+        if s:
+            lum = _halve(lum)
+        h, w = lum.shape
+        centred_lum = lum - lum.mean()
+        ext = np.block([[centred_lum, centred_lum[:, ::-1]],
+                        [centred_lum[::-1], centred_lum[::-1, ::-1]]])
+        spectrum = np.fft.fft2(ext)
+        bank = _bank(2 * h, 2 * w, True)
+        ms = []
+        for o in range(ORIENTATIONS):
+            z = np.fft.ifft2(spectrum * bank[o])[:h, :w]
+            x = z.real.ravel()
+            x = x - x.mean()
+            mag = np.abs(z)
+            m = mag.ravel()
+            m2 = float(np.mean(x * x))
+            energy[s, o] = float(np.mean(m * m))
+            if m2 > 0 and m.mean() > 0:
+                x2 = x * x
+                kurt[s, o] = float(np.mean(x2 * x2)) / (m2 * m2)
+                skew[s, o] = float(np.mean(x2 * x)) / m2**1.5
+                cv[s, o] = float(m.std() / m.mean())
+            ms.append(mag)
+        mags.append(np.stack(ms))
+
+    def unit(a: np.ndarray) -> np.ndarray:
+        a = a.reshape(a.shape[0], -1).astype(np.float64)
+        a = a - a.mean(axis=1, keepdims=True)
+        norm = np.sqrt(np.einsum("op,op->o", a, a))
+        return a / np.where(norm > 0, norm, 1.0)[:, None]
+
+    scale_corr = []
+    for s in range(len(SCALES) - 1):
+        coarse = mags[s + 1]
+        fine = np.stack([_halve(m) for m in mags[s]])[:, :coarse.shape[1], :coarse.shape[2]]
+        scale_corr.append(np.einsum("op,op->o", unit(fine), unit(coarse[:, :fine.shape[1],
+                                                                          :fine.shape[2]])))
+    units = [unit(m) for m in mags]
+    orient_corr = np.array([[np.einsum("p,p->", units[s][i], units[s][j]) for i, j in _pairs()]
+                            for s in range(len(SCALES))])
+    return BandStatistics(kurt, cv, np.array(scale_corr), orient_corr, energy, skew)
+
+
+@lru_cache(maxsize=16)
+def _bank(h: int, w: int, fast: bool = False) -> np.ndarray:
+    """The filters on an ``h x w`` unshifted FFT grid, shape (S, O, h, w), read-only;
+    with ``fast`` only the first scale's, float32, shape (O, h, w)
+    (:func:`_fast_statistics`)."""
+    if fast:
+        bank = _filters(h, w, SCALES[:1])[0].astype(np.float32)
+    else:
+        bank = _filters(h, w, SCALES)
+    bank.setflags(write=False)
+    return bank
+
+
+def _filters(h: int, w: int, scales: tuple[float, ...]) -> np.ndarray:
     fy = np.fft.fftfreq(h)[:, None]
     fx = np.fft.fftfreq(w)[None, :]
     radius = np.hypot(fx, fy)
     radius[0, 0] = 1.0  # log(0) avoided; the zero frequency is set to 0 below
     angle = np.arctan2(fy, fx)
-    radial = np.exp(-np.log(radius[None] / np.array(SCALES)[:, None, None]) ** 2
+    radial = np.exp(-np.log(radius[None] / np.array(scales)[:, None, None]) ** 2
                     / (2.0 * np.log(RADIAL_SIGMA) ** 2))
     radial[:, 0, 0] = 0.0
     theta = np.arange(ORIENTATIONS) * np.pi / ORIENTATIONS
     dtheta = np.angle(np.exp(1j * (angle[None] - theta[:, None, None])))
     angular = np.exp(-dtheta**2 / (2.0 * ANGULAR_SIGMA**2))
-    bank = radial[:, None] * angular[None]
-    bank.setflags(write=False)
-    return bank
+    return radial[:, None] * angular[None]

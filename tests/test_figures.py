@@ -137,3 +137,20 @@ def test_metrics_table_aligns_every_value(capsys):
     rows = [line for line in capsys.readouterr().out.splitlines() if line.strip()]
     starts = {len(line) - len(line.split()[-1]) for line in rows}
     assert len(rows) > 10 and len(starts) == 1  # one column for the values
+
+
+def test_figure7_compares_the_structure_of_ours_with_and_without_lines(tmp_path, monkeypatch):
+    import json
+
+    from mi_gabor.comparisons import figures
+
+    monkeypatch.setattr(figures, "FIGURE7_EXAMPLES", ("marble_veins",))
+    monkeypatch.setattr(figures, "FIGURE7_SEEDS", (0,))
+    paths = figures.figure7(tmp_path, size=64, seed=0)
+    assert [p.name for p in paths] == ["figure7.png", "figure7.json"]
+    data = json.loads(paths[1].read_text())
+    ratios = data["textures"]["marble_veins"]["structure_ratio"]
+    assert set(ratios) == {"oracle", "today", "ours"} and ratios["oracle"] == 1.0
+    assert all(0.1 < r < 5 for r in ratios.values())
+    fig = read_image(paths[0])
+    assert fig.shape[1] > 5 * 64  # example, oracle, two of ours, the plot

@@ -57,12 +57,16 @@ SAME_FLOOR = {"wasserstein1": 0.001, "ciede2000": 0.25}
 def impulse_pairs(descriptor: Any, dim: int = 2) -> int:
     """Impulse-point pairs a lookup evaluates on average with today's kernel
     (:func:`mi_gabor.noise.pairs_per_lookup`: 6.25 N per noise in 2D), over all noises
-    (a sampled-spectrum channel's noise counts as one)."""
+    (a sampled-spectrum channel's noise counts as one, a lines layer's field noises as
+    noises)."""
     from mi_gabor.noise import pairs_per_lookup
 
     counts = [n.impulses_per_cell for c in descriptor.channels for n in c.noises]
     counts += [c.spectrum.impulses_per_cell for c in descriptor.channels
                if c.spectrum is not None]
+    # format-4 layers that sum Gabor noises (a lines layer's field)
+    counts += [n.impulses_per_cell for c in descriptor.channels for layer in c.layers
+               for n in getattr(layer, "noises", ())]
     return round(sum(pairs_per_lookup(n, dim) for n in counts))
 
 #: Structure targets: the median ratio, the ratio where the oracle is measurably off (its
@@ -81,8 +85,15 @@ ORACLES = {"oracle": {"smoothing": 1.5, "histogram": True},
            "oracle_075": {"smoothing": 0.75, "histogram": False}}
 
 #: Analysis methods measured (the first is "ours" in the targets); ``sampled`` is the
-#: sampled-frequency noise (mi_gabor.analysis.sampled_spectrum), a row for comparison.
-METHODS = ("spectral", "paper", "sampled")
+#: sampled-frequency noise (mi_gabor.analysis.sampled_spectrum), a row for comparison;
+#: ``gaussian`` the default analysis without its lines layers (``lines=False``: the
+#: spectral method before issue 17's kind, a Gaussian field through H).
+METHODS = ("spectral", "paper", "sampled", "gaussian")
+#: The analysis options of each method.
+ANALYSES = {"spectral": {}, "paper": {"method": "paper"}, "sampled": {"method": "sampled"},
+            "gaussian": {"lines": False}}
+#: Methods also scored over ORACLE_SEEDS (``<method>_seeds``).
+SEEDED = ("spectral", "gaussian")
 
 
 def measure_texture(name: str, size: int = 256, seed: int = 0) -> dict[str, Any]:
@@ -101,7 +112,7 @@ def measure_texture(name: str, size: int = 256, seed: int = 0) -> dict[str, Any]
     ref = row["oracle_structure"]["structure"]
     for method in METHODS:
         t0 = time.process_time()
-        desc = analyze(example, method=method, seed=seed, name=name)
+        desc = analyze(example, seed=seed, name=name, **ANALYSES[method])
         cpu = time.process_time() - t0
         img = np.clip(synthesize(desc, size, size, seed=seed), 0.0, 1.0)
         if example.ndim == 2:
@@ -110,8 +121,9 @@ def measure_texture(name: str, size: int = 256, seed: int = 0) -> dict[str, Any]
         m["analysis_cpu_s"] = cpu
         m["impulse_pairs"] = impulse_pairs(desc)
         m["noises"] = desc.n_noises()
+        m["lines"] = desc.n_layers().get("lines", 0)
         row[method] = m
-        if method == METHODS[0]:
+        if method in SEEDED:
             row[method + "_seeds"] = _seed_scores(
                 example, [np.clip(synthesize(desc, size, size, seed=s), 0.0, 1.0)
                           for s in ORACLE_SEEDS])
@@ -222,6 +234,19 @@ def targets(rows: list[dict[str, Any]], figure3: tuple[str, ...],
     }
 
 
+def lines_against_gaussian(rows: list[dict[str, Any]]) -> dict[str, Any]:
+    """The default analysis against itself without lines layers (``gaussian``): medians
+    over the seeds' means of the log-spectrum distance and TV, and their ratios (issue
+    17: at most 1.05), the structure ratios, and which examples got a lines layer."""
+    out: dict[str, Any] = {}
+    for m in ("log_spectrum", "spectrum_tv", "structure"):
+        a = statistics.median(r["spectral_seeds"][m] for r in rows)
+        b = statistics.median(r["gaussian_seeds"][m] for r in rows)
+        out[m] = {"spectral": a, "gaussian": b, "ratio": a / b}
+    out["with_lines"] = [r["name"] for r in rows if r["spectral"].get("lines", 0)]
+    return out
+
+
 def run_bench_fidelity(as_json: bool = False, size: int = 256, seed: int = 0,
                        names: list[str] | None = None) -> dict[str, Any]:
     """Measure every bundled example, print the table and the targets."""
@@ -238,7 +263,8 @@ def run_bench_fidelity(as_json: bool = False, size: int = 256, seed: int = 0,
         rows.append(row)
     result = {"size": size, "seed": seed, "rows": rows,
               "targets": targets(rows, FIGURE3_EXAMPLES),
-              "targets_sampled": targets(rows, FIGURE3_EXAMPLES, "sampled")}
+              "targets_sampled": targets(rows, FIGURE3_EXAMPLES, "sampled"),
+              "lines_against_gaussian": lines_against_gaussian(rows)}
     if as_json:
         print(json.dumps(result, indent=1, default=float))
     else:
@@ -255,7 +281,8 @@ def _print(result: dict[str, Any], figure3: tuple[str, ...]) -> None:
             ("structure", "struct", "{:.3f}"), ("structure_ratio", "sRatio", "{:.2f}"),
             ("wasserstein1", "W1", "{:.4f}"), ("ciede2000", "dE00", "{:.2f}")]
     print(f"fidelity at {result['size']}^2, seed {result['seed']} "
-          "(ours = spectral, paper = --method paper, rpn = random phase)")
+          "(ours = spectral, paper = --method paper, gaussian = ours without lines layers, "
+          "rpn = random phase)")
     head = f"{'texture':14s} {'method':8s} " + " ".join(f"{t:>7s}" for _, t, _ in cols)
     print(head + f" {'bytes':>6s} {'pairs':>5s} {'cpu s':>6s}")
     for r in result["rows"]:
@@ -297,6 +324,13 @@ def _print(result: dict[str, Any], figure3: tuple[str, ...]) -> None:
         print(f"{r['name']:14s} {p['ratio']:6.2f} {o['structure']:7.3f} "
               f"{o['structure_std']:6.3f} {r['quilting_structure']:8.3f} "
               f"{'yes' if p['oracle_off'] else '':>4s} {'yes' if p['met'] else 'NO'}")
+    lg = result.get("lines_against_gaussian")
+    if lg:
+        print("lines layers (issue 17), spectral against gaussian (lines off), medians of "
+              "the seeds' means: " + ", ".join(
+                  f"{k} {v['spectral']:.4f} / {v['gaussian']:.4f} = {v['ratio']:.3f}"
+                  for k, v in lg.items() if k != "with_lines")
+              + f" (spectrum target <= 1.05); with lines: {', '.join(lg['with_lines']) or 'none'}")
     f3 = t["figure3_at_or_below_rpn"]
     print(f"Figure 3 textures at or below random phase on log spectrum: "
           f"{len(f3['textures'])} of 6 {f3['textures']} (target >= 4): "

@@ -15,6 +15,8 @@ patches copied from the example (max over the seeds). The methods (``METHODS``):
   denominator: its ratio is 1 on average, and the spread of its seeds is the noise of the
   denominator, printed as ``oracle_rel_std``);
 - ``spectral`` and ``sampled``: ours, the default analysis and ``--method sampled``;
+  ``gaussian``: the default analysis without its lines layers (``lines=False``, a
+  Gaussian field through H: the spectral method before issue 17's kind);
 - ``tsvq`` and ``quilting``: the example-based baselines (they copy).
 
 An example where the oracle's distance is at least ``OFF`` times quilting's is one where
@@ -35,7 +37,7 @@ import numpy as np
 #: Seeds of every random method.
 SEEDS = (0, 1, 2, 3)
 #: Methods, in the table's order.
-METHODS = ("rpn_hist", "oracle", "spectral", "sampled", "tsvq", "quilting")
+METHODS = ("rpn_hist", "oracle", "gaussian", "spectral", "sampled", "tsvq", "quilting")
 #: The oracle is measurably off where its distance is at least this times quilting's.
 OFF = 2.0
 
@@ -73,8 +75,8 @@ def _generators(example: np.ndarray, size: int) -> dict[str, Callable[[int], np.
 
     shape = (size, size)
 
-    def ours(method: str) -> Callable[[int], np.ndarray]:
-        desc = analyze(example, method=method, seed=0)
+    def ours(method: str, **options: Any) -> Callable[[int], np.ndarray]:
+        desc = analyze(example, method=method, seed=0, **options)
 
         def make(seed: int) -> np.ndarray:
             img = np.clip(synthesize(desc, size, size, seed=seed), 0.0, 1.0)
@@ -84,6 +86,7 @@ def _generators(example: np.ndarray, size: int) -> dict[str, Callable[[int], np.
     return {
         "rpn_hist": lambda s: exact_histogram(random_phase_noise(example, shape, s), example),
         "oracle": lambda s: gaussian_oracle(example, shape, s, **STRUCTURE_ORACLE),
+        "gaussian": ours("spectral", lines=False),
         "spectral": ours("spectral"),
         "sampled": ours("sampled"),
         "tsvq": lambda s: run_baseline("tsvq", example, shape, seed=s),
@@ -131,8 +134,11 @@ def summary(rows: list[dict[str, Any]]) -> dict[str, Any]:
         out[m]["verbatim_max"] = max(r[m]["verbatim_max"] for r in rows)
     off = [r["name"] for r in rows if r["oracle_off"]]
     out["oracle_off"] = off
-    out["spectral_ratio_where_off"] = {r["name"]: r["spectral"]["structure_ratio"]
+    for m in ("spectral", "gaussian"):
+        out[f"{m}_ratio_where_off"] = {r["name"]: r[m]["structure_ratio"]
                                        for r in rows if r["oracle_off"]}
+        out[m]["median_ratio_where_off"] = statistics.median(
+            out[f"{m}_ratio_where_off"].values()) if off else None
     return out
 
 

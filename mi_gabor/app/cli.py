@@ -789,9 +789,10 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--json", action="store_true", help="print the metrics as JSON")
     s.set_defaults(func=cmd_metrics)
 
-    s = command("figure", "regenerate one of the paper's figures")
-    s.add_argument("number", type=int, choices=range(1, 7), metavar="N",
-                   help="figure number, 1 to 6")
+    s = command("figure", "regenerate one of the paper's figures (or 7: issue 17's structure "
+                          "comparison)")
+    s.add_argument("number", type=int, choices=range(1, 8), metavar="N",
+                   help="figure number, 1 to 6 (the paper's) or 7")
     s.add_argument("--out", default="out/figures", metavar="DIR",
                    help="output folder (created)")
     s.add_argument("--examples", default=None, metavar="DIR",

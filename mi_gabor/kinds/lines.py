@@ -328,14 +328,21 @@ def _nodes_and_kinks(input_range: Sequence[float],
     return x, h, np.diff(slopes)
 
 
+# The C library's exp and erfc, one value at a time (a profile has 64 nodes): numpy's
+# float64 exp rounds differently with AVX-512, and what the analysis derives from these
+# must have the same bits on every CPU (issue 18).
+
+
 def _phi(x: np.ndarray) -> np.ndarray:
-    return np.exp(-0.5 * x * x) / math.sqrt(2.0 * math.pi)
+    c = 1.0 / math.sqrt(2.0 * math.pi)
+    return np.array([c * math.exp(-0.5 * v * v) for v in np.ravel(x).tolist()]).reshape(
+        np.shape(x))
 
 
 def _cdf(x: np.ndarray) -> np.ndarray:
-    from scipy.special import ndtr
-
-    return ndtr(x)
+    r = 1.0 / math.sqrt(2.0)
+    return np.array([0.5 * math.erfc(-v * r) for v in np.ravel(x).tolist()]).reshape(
+        np.shape(x))
 
 
 def profile_moments(input_range: Sequence[float], values: Sequence[float]) -> tuple[float, float]:
