@@ -5,9 +5,9 @@ After the spectral fit (:mod:`.spectral_descriptor`), a channel's noises have th
 example's spectrum. A lines layer ``w (P(g) - E[P])`` takes part of it: its field ``g``
 is the channel's model spectrum through a Gaussian low-pass of cut ``fc`` (each noise's
 lobe times the low-pass is again a Gaussian lobe, :func:`lowpass_lobes`; the strongest
-one or two become the field's noises), its profile a narrow ridge ``+-exp(-g^2 / 2
-eps^2)`` (thin bright or dark lines along the level set ``g = 0``), its weight a share
-of the channel's variance. Per proposal (:class:`ChannelLines`):
+make the field's one centred noise, :func:`field_noises`), its profile a narrow ridge
+``+-exp(-g^2 / 2 eps^2)`` (thin bright or dark lines along the level set ``g = 0``), its
+weight a share of the channel's variance. Per proposal (:class:`ChannelLines`):
 
 - in closed form, its spectrum (Mehler's series, :mod:`.lines_model`, tabulated over
   the field's correlation) and the channel's noises' weights refitted to what it
@@ -71,8 +71,8 @@ COARSE = (0.25, 0.5)
 #: Impulses per cell of the field's noises (the model assumes a Gaussian field: 16 keeps
 #: the spectrum within ~10 % of it, 4 within ~20 %).
 FIELD_IMPULSES = 16
-#: Field noises at most, and the share of the strongest lobe's variance another needs.
-FIELD_NOISES = 2
+#: The share of the strongest low-passed lobe's variance another needs to shape the
+#: field.
 SECOND_LOBE = 0.25
 #: A proposal may raise the predicted log-spectrum distance or TV by this fraction.
 SPECTRUM_SLACK = 0.05
@@ -165,31 +165,28 @@ def lowpass_lobes(thetas: np.ndarray, fc: float) -> np.ndarray:
 
 
 def field_noises(thetas: np.ndarray, fc: float) -> tuple[GaborNoise, ...]:
-    """The field of cut ``fc``: the strongest low-passed lobe, and the next if it holds
-    at least ``SECOND_LOBE`` of its variance (else a copy of weight 0), each as a centred
-    (zero-frequency) noise of the lobe pair's second moment ``C' + c' c'^T``: every
-    field then has one structure (one kind of noise, :data:`FIELD_IMPULSES` impulses),
-    and the evaluator one kernel for all the proposals and the channel without lines (a
-    zero weight), which a cold analysis compiles once."""
+    """The field of cut ``fc``: one centred (zero-frequency) noise whose spectrum has the
+    second moment of the low-passed lobes that hold at least ``SECOND_LOBE`` of the
+    strongest one's variance (each lobe pair's ``C' + c' c'^T``, weighted by its
+    variance). One noise of one kind (:data:`FIELD_IMPULSES` impulses): 100 impulse-point
+    pairs per lookup, and one structure, so the evaluator compiles one kernel for all
+    the proposals and the channel without lines (a zero weight)."""
     lobes = lowpass_lobes(thetas, fc)
-    order = [int(i) for i in np.argsort(-lobes[:, 0])]
-    # always FIELD_NOISES noises (a weak or missing one with weight 0): the kernel
-    # specialises on the count
-    keep = [order[0]] + [i for i in order[1:FIELD_NOISES]
-                         if math.exp(lobes[i, 0] - lobes[order[0], 0]) >= SECOND_LOBE]
-    noises = []
-    for i in keep + [order[0]] * (FIELD_NOISES - len(keep)):
-        logv, cx, cy, ls1, ls2, phi = lobes[i]
+    top = float(np.max(lobes[:, 0]))
+    M = np.zeros((2, 2))
+    total = 0.0
+    for logv, cx, cy, ls1, ls2, phi in lobes:
+        v = math.exp(logv - top)
+        if v < SECOND_LOBE:
+            continue
         R = np.array([[math.cos(phi), -math.sin(phi)], [math.sin(phi), math.cos(phi)]])
-        M = rp.matmul(R * np.array([math.exp(2 * ls1), math.exp(2 * ls2)]), R.T)
-        M = M + np.array([[cx * cx, cx * cy], [cx * cy, cy * cy]])
-        vals, vecs = rp.eigh(M)
-        angle = math.atan2(vecs[1, 1], vecs[0, 1])
-        centred = [logv, 0.0, 0.0, 0.5 * math.log(vals[1]), 0.5 * math.log(vals[0]), angle]
-        noises.append(theta_noise(centred, FIELD_IMPULSES))
-    top = noises[0].weight
-    return tuple(replace(n, weight=n.weight / top if k < len(keep) else 0.0)
-                 for k, n in enumerate(noises))
+        C = rp.matmul(R * np.array([math.exp(2 * ls1), math.exp(2 * ls2)]), R.T)
+        M = M + v * (C + np.array([[cx * cx, cx * cy], [cx * cy, cy * cy]]))
+        total += v
+    vals, vecs = rp.eigh(M / total)
+    angle = math.atan2(vecs[1, 1], vecs[0, 1])
+    theta = [0.0, 0.0, 0.0, 0.5 * math.log(vals[1]), 0.5 * math.log(vals[0]), angle]
+    return (theta_noise(theta, FIELD_IMPULSES),)
 
 
 def ridge(eps: float, sign: float) -> tuple[tuple[float, float], tuple[float, ...]]:
