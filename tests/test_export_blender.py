@@ -3,7 +3,8 @@
 the CPU and OSL on, an orthographic emission-only plane carrying the material that
 ``mi-gabor export --blender`` builds, at 64^2 (one render per descriptor: Gabor noises and
 cosines; a sampled-frequency noise and cosines; the widest sampled tables, 3 x 8320 bins
-as OSL constant arrays); compared with ``synth`` on the same grid. Skips, saying why,
+as OSL constant arrays; lines layers on two channels); compared with ``synth`` on the same
+grid. Skips, saying why,
 where no Python with ``bpy`` is found (``$MI_GABOR_BLENDER_PYTHON``, else
 ``.venv-blender/bin/python``)."""
 
@@ -24,7 +25,7 @@ from mi_gabor.descriptor import Descriptor
 from mi_gabor.filtering import srgb_to_linear
 from mi_gabor.texture import synthesize
 
-from .export_data import sampled_burlap, widest_tables
+from .export_data import lines_burlap, sampled_burlap, widest_tables
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -44,7 +45,7 @@ pytestmark = pytest.mark.skipif(PYTHON is None, reason=WHY)
 
 
 DESCRIPTORS = {"burlap": lambda: Descriptor.load(bundled.descriptor("burlap")),
-               "sampled": sampled_burlap, "widest": widest_tables}
+               "sampled": sampled_burlap, "widest": widest_tables, "lines": lines_burlap}
 
 
 @pytest.mark.parametrize("name", list(DESCRIPTORS))
