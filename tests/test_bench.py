@@ -104,3 +104,11 @@ def test_lookup_cost_by_distance_splits_the_lookups_by_distance():
     # the filter fades noises whose footprint is wide: fewer far away than near
     assert bands[-1]["noises_per_lookup"] < bands[0]["noises_per_lookup"]
     assert r["far_over_near_cpu"] == r["far"]["cpu_ns_per_lookup"] / r["near"]["cpu_ns_per_lookup"]
+
+
+def test_the_layers_cost_is_measured_on_the_bundled_descriptors_with_layers():
+    from mi_gabor.app.bench import bench_layers_cost
+
+    r = bench_layers_cost(size=64, repeats=1)
+    assert r and all(c["pairs_with"] > c["pairs_without"] and c["with_cpu_s"] > 0
+                     for c in r.values())

@@ -23,6 +23,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -383,6 +384,40 @@ def _llvm_target() -> str:
         return "unknown"
 
 
+def bench_layers_cost(size: int = 512, repeats: int = 5) -> dict[str, dict[str, float]]:
+    """The cost per lookup of the bundled descriptors' format-4 layers (issue 17's lines):
+    per descriptor with layers, the CPU-seconds of a point-sampled ``size``^2 synthesis
+    (RGB) with them and with them removed (the same noises), the two alternated in one
+    process; ``ratio`` is the fastest over the fastest (issue 17's target: <= 1.5), with
+    the impulse-point pairs of both."""
+    from ..descriptor import Descriptor
+    from ..texture import ProceduralTexture, synthesize
+    from ..variant import ensure_variant
+    from .bench_fidelity import impulse_pairs
+
+    ensure_variant()
+    out: dict[str, dict[str, float]] = {}
+    for name in bundled.names("descriptor"):
+        d = Descriptor.load(bundled.descriptor(name))
+        if not any(c.layers for c in d.channels):
+            continue
+        plain = d.replace(channels=tuple(replace(c, layers=()) for c in d.channels))
+        texs = {"with": ProceduralTexture(d), "without": ProceduralTexture(plain)}
+        times: dict[str, list[float]] = {k: [] for k in texs}
+        for t in texs.values():
+            t.unroll_rows = True
+            synthesize(t, size, size)  # compile and warm
+        for rep in range(repeats):
+            for k in (("with", "without") if rep % 2 == 0 else ("without", "with")):
+                t0 = time.process_time()
+                synthesize(texs[k], size, size)
+                times[k].append(time.process_time() - t0)
+        out[name] = {"with_cpu_s": min(times["with"]), "without_cpu_s": min(times["without"]),
+                     "ratio": min(times["with"]) / min(times["without"]),
+                     "pairs_with": impulse_pairs(d), "pairs_without": impulse_pairs(plain)}
+    return out
+
+
 def run_bench(as_json: bool = False, analysis: bool = True, render: bool = True) -> dict[str, Any]:
     """Run the benchmarks and print them (a table, or one JSON object)."""
     import drjit as dr
@@ -397,6 +432,7 @@ def run_bench(as_json: bool = False, analysis: bool = True, render: bool = True)
     )
     results.update(bench_first_call())
     results.update(bench_throughput())
+    results["layers_lookup_cost"] = bench_layers_cost()
     if render:
         results.update(bench_render())
         one = bench_render(spp=1)
@@ -435,6 +471,9 @@ def _print_table(r: dict[str, Any]) -> None:
     print(f"  vs 8185dc7's evaluator   {r['points_per_s_vs_8185dc7']:.2f}x  (median "
           f"{r['points_per_s_vs_8185dc7_median']:.2f}x; 8185dc7 {r['steady_8185dc7_s']:.3f} "
           "CPU-s)   target >= 1.5x")
+    for name, c in r.get("layers_lookup_cost", {}).items():
+        print(f"  {name} with its layers  {c['ratio']:.2f}x the CPU-s without them  "
+              f"({c['pairs_with']} / {c['pairs_without']} impulse pairs)   target <= 1.5x")
     print(f"  first call, empty cache  {r['first_call_s']:.2f}s  (import {r['import_s']:.2f}s)"
           f"   target <= 2 s")
     print(f"  first call, warm cache   {r['first_call_warm_cache_s']:.2f}s")
