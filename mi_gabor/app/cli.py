@@ -235,9 +235,12 @@ def cmd_render(args: argparse.Namespace) -> None:
 def _analysis_kwargs(args: argparse.Namespace) -> dict:
     """The analysis options given on the command line (the others keep their defaults);
     one list for a single example and for a batch."""
-    return {k: getattr(args, k) for k in ("levels", "max_ellipses_per_area", "min_gain",
-                                           "iterations", "seed", "method", "noise_budget")
-            if getattr(args, k, None) is not None}
+    out = {k: getattr(args, k) for k in ("levels", "max_ellipses_per_area", "min_gain",
+                                          "iterations", "seed", "method", "noise_budget")
+           if getattr(args, k, None) is not None}
+    if getattr(args, "no_lines", False):
+        out["lines"] = False
+    return out
 
 
 def _is_batch(args: argparse.Namespace) -> bool:
@@ -596,7 +599,8 @@ def _add_export_commands(command, bench: argparse.ArgumentParser) -> None:
 #: The analysis's defaults, as shown in ``analyze --help`` (a test checks them against
 #: ``AnalysisOptions``; the library is not imported to build the parser).
 ANALYSIS_DEFAULTS = {"levels": 3, "max_ellipses_per_area": 2, "min_gain": 2.0,
-                     "iterations": 6, "seed": 0, "method": "spectral", "noise_budget": 0}
+                     "iterations": 6, "seed": 0, "method": "spectral", "noise_budget": 0,
+                     "lines": True}
 
 
 class _HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
@@ -733,6 +737,10 @@ def build_parser() -> argparse.ArgumentParser:
                         "extra noises only where they lower the predicted spectral distance, "
                         "never more than the paper method's count "
                         f"(default: {a['noise_budget']})")
+    s.add_argument("--no-lines", action="store_true",
+                   help="spectral method: no lines layer (by default the channel of most "
+                        "variance gets one where it lowers the structure distance, issue 17: "
+                        "a Gaussian field through H then, as before descriptor format 4)")
     s.add_argument("--report", default=None, metavar="DIR",
                    help="also write the analysis's figure (the paper's Figure 2) into DIR")
     s.add_argument("--jobs", type=_positive_int, default=None, metavar="N",
