@@ -550,6 +550,8 @@ def fit_channel(values: np.ndarray, channel: Channel, k: int, judge: Judge,
        kept if its judged distances are within ``SPECTRUM_SLACK``.
     """
     fitter = ChannelLines(values, channel, k, judge, spectra)
+    if not np.all(fitter.ref.energy.sum(axis=1) > 0):
+        return None  # a scale without energy (a degenerate example): nothing to compare
     before, plain_gain, plain_judged, plain = fitter.evaluate(None, SEEDS)
     ref = fitter.ref
     skew = float(np.sum(ref.energy * (ref.skewness - plain.skewness)))

@@ -82,8 +82,10 @@ def test_bundled_descriptors_are_compact(name):
     path = bundled.descriptor(name)
     text = path.read_text()
     data = json.loads(text)
-    # No sampled-spectrum table, no layers: written as version 2, readable by older mi-gabor
-    assert data["version"] == 2 and VERSION == 4
+    # No sampled-spectrum table: version 2 (readable by older mi-gabor) unless it has
+    # format-4 layers (the default analysis's lines)
+    layered = any("layers" in ch for ch in data["channels"])
+    assert data["version"] == (4 if layered else 2) and VERSION == 4
     assert path.stat().st_size <= 4096, f"{name}: {path.stat().st_size} bytes"
     assert text.count("\n") == 1  # one line
     for ch in data["channels"]:
