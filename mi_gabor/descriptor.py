@@ -540,6 +540,14 @@ def _decode_histogram_values(lo: float, hi: float, text: str) -> tuple[float, ..
 # ----------------------------------------------------------------------------- parsing
 
 
+def json_reader(source: str) -> Any:
+    """The loader's strict reader of the JSON form (what a kind's
+    :meth:`~mi_gabor.kinds.base.LayerParams.from_json` receives), its errors naming
+    ``source``: for a kind that reads back its own JSON (e.g. to round a layer as a file
+    stores it)."""
+    return _Parser(source)
+
+
 class _Parser:
     """Strict reader of the JSON form: exact key sets, exact types, finite numbers."""
 

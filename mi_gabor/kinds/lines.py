@@ -183,9 +183,9 @@ class LinesParams(LayerParams):
     def stored(self) -> LinesParams:
         """The layer as a descriptor file stores it (float32 numbers, 8-bit profile):
         what a saved and loaded descriptor evaluates."""
-        from ..descriptor import _Parser
+        from ..descriptor import json_reader
 
-        return LinesParams.from_json(_Parser("lines"), self.to_json(), "lines")
+        return LinesParams.from_json(json_reader("lines"), self.to_json(), "lines")
 
     def mean(self) -> float:
         """``E[P(Z)]``, ``Z ~ N(0, 1)`` (what the layer subtracts)."""
