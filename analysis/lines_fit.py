@@ -302,11 +302,16 @@ class ChannelLines:
     judge : Judge
     spectra : sequence of ndarray or None
         Every channel's predicted Welch spectrum on the judge's grid (the baseline).
+    descriptor : Descriptor, optional
+        The whole descriptor: the syntheses evaluate all its channels (channel ``k``
+        replaced), so that they run the kernel of the analysis's final H synthesis
+        (a cold analysis compiles one kernel fewer); default, channel ``k`` alone.
     """
 
     def __init__(self, values: np.ndarray, channel: Channel, k: int, judge: Judge,
-                 spectra: Sequence[np.ndarray | None]):
+                 spectra: Sequence[np.ndarray | None], descriptor: Descriptor | None = None):
         self.values = np.asarray(values, dtype=float)
+        self.descriptor = descriptor
         self.ref = band_statistics(self.values, fast=True)
         self.channel = channel
         self.k = k
@@ -404,7 +409,8 @@ class ChannelLines:
         done = {} if p is None else dict(p.syntheses)
         for seed in seeds:
             if seed not in done:
-                done[seed] = _synthesis(self.values, channel, layers, seed)
+                done[seed] = _synthesis(self.values, channel, layers, seed,
+                                        self.descriptor, self.k)
         dist = [structure_distance(self.ref, done[s][0]) for s in done]
         if p is None:
             g = _gain([done[s] for s in done], self.judge.crop)
@@ -456,19 +462,27 @@ def _to_grid(crop: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
     return crop[np.ix_(iy, ix)]
 
 
-def _synthesis(values: np.ndarray, channel: Channel, layers: tuple,
-               seed: int) -> tuple[Any, np.ndarray, np.ndarray]:
+def _synthesis(values: np.ndarray, channel: Channel, layers: tuple, seed: int,
+               descriptor: Descriptor | None = None,
+               k: int = 0) -> tuple[Any, np.ndarray, np.ndarray]:
     """The channel synthesized (its noises and ``layers``; at the example's size, at
-    least ``SCREEN_SIDE`` per side: a smaller synthesis's statistics are too noisy) and
-    mapped onto the example channel's values rank for rank (what H approximates):
-    ``(band statistics of the mapped image, image, mapped image)``."""
+    least ``SCREEN_SIDE`` per side: a smaller synthesis's statistics are too noisy;
+    as channel ``k`` of ``descriptor`` if given) and mapped onto the example channel's
+    values rank for rank (what H approximates): ``(band statistics of the mapped image,
+    image, mapped image)``."""
     from mi_gabor.texture import synthesize
 
     h, w = (max(n, SCREEN_SIDE) for n in values.shape)
-    desc = Descriptor(ExampleInfo(w, h, 1), ColorTransform((0.0,) * 3, ((1.0,),) * 3),
-                      (replace(channel, layers=layers, histogram=HistogramMap.identity()),),
-                      seed=seed)
-    z = synthesize(desc, w, h, stage="noise")[..., 0].astype(np.float64)
+    ch = replace(channel, layers=layers, histogram=HistogramMap.identity())
+    if descriptor is None:
+        desc = Descriptor(ExampleInfo(w, h, 1), ColorTransform((0.0,) * 3, ((1.0,),) * 3),
+                          (ch,), seed=seed)
+        k = 0
+    else:
+        chans = list(descriptor.channels)
+        chans[k] = ch
+        desc = descriptor.replace(channels=tuple(chans), seed=seed)
+    z = synthesize(desc, w, h, stage="noise")[..., k].astype(np.float64)
     order = np.argsort(z.ravel(), kind="stable")
     target = np.sort(values.ravel())
     mapped = np.empty(z.size)
@@ -526,14 +540,15 @@ def fit_lines(descriptor: Descriptor, values: np.ndarray,
         ch = descriptor.channels[c]
         if not ch.noises:
             continue
-        best = fit_channel(values[..., c], ch, c, judge, base)
+        best = fit_channel(values[..., c], ch, c, judge, base, descriptor)
         if best is not None:
             out[c] = replace(ch, noises=best.noises, layers=(*ch.layers, best.params))
     return descriptor.replace(channels=tuple(out))
 
 
 def fit_channel(values: np.ndarray, channel: Channel, k: int, judge: Judge,
-                spectra: Sequence[np.ndarray | None]) -> Proposal | None:
+                spectra: Sequence[np.ndarray | None],
+                descriptor: Descriptor | None = None) -> Proposal | None:
     """The channel's lines layer and refitted noises, or None where none helps.
 
     1. The channel without lines, synthesized (seeds ``SEEDS``): its structure distance,
@@ -549,7 +564,7 @@ def fit_channel(values: np.ndarray, channel: Channel, k: int, judge: Judge,
        ``SCREEN_SLACK`` after H, its noises refitted (:meth:`ChannelLines.refit`), is
        kept if its judged distances are within ``SPECTRUM_SLACK``.
     """
-    fitter = ChannelLines(values, channel, k, judge, spectra)
+    fitter = ChannelLines(values, channel, k, judge, spectra, descriptor)
     if not np.all(fitter.ref.energy.sum(axis=1) > 0):
         return None  # a scale without energy (a degenerate example): nothing to compare
     before, plain_gain, plain_judged, plain = fitter.evaluate(None, SEEDS)
